@@ -1,0 +1,225 @@
+"""Drawing the task automaton (thesis §3.3.3) as inline SVG, with a layered layout in pure Python.
+
+Graphviz is not pip-installable, so the layout is a small Sugiyama-style one: states are put in
+layers by breadth-first distance from the initial state, ordered inside a layer by the barycentre of
+their neighbours (a few up/down sweeps), and edges are drawn as quadratic curves with their labels.
+The drawing highlights the current automaton state and the accepting run of the plan.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from collections import defaultdict, deque
+from dataclasses import dataclass, field
+
+NODE_RADIUS = 16.0
+LAYER_GAP = 92.0
+NODE_GAP = 170.0
+MARGIN = 34.0
+MAX_LABEL_CHARS = 30
+MAX_DRAWN_LABELS = 40
+"""Above this many edges the labels move into hover tooltips only (task 4 has 218 edges)."""
+
+COLOURS = {
+    "node": "#ffffff",
+    "node_stroke": "#444444",
+    "current": "#ffd24d",
+    "visited": "#cfe8ff",
+    "edge": "#9a9a9a",
+    "run_edge": "#1f6fd6",
+    "label": "#333333",
+    "initial": "#444444",
+}
+
+
+@dataclass(frozen=True)
+class AutomatonGraph:
+    """What the drawing needs of an automaton: states, initial and accepting states, labelled edges.
+
+    Parallel edges between the same two states are merged, their labels joined with ``|``.
+    """
+
+    states: tuple[int, ...]
+    initial: int
+    accepting: frozenset[int]
+    edges: tuple[tuple[int, int, str], ...]
+    merged: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        by_pair: dict[tuple[int, int], list[str]] = defaultdict(list)
+        for s, d, label in self.edges:
+            by_pair[(s, d)].append(label)
+        self.merged.update({k: " | ".join(dict.fromkeys(v)) for k, v in by_pair.items()})
+
+
+def graph_from_automaton(automaton) -> AutomatonGraph:
+    """An :class:`AutomatonGraph` from a ``core.ltl.Automaton`` (pruned or not, §7.2)."""
+    edges = tuple((int(e.src), int(e.dst), str(e.label)) for e in automaton.edges)
+    return AutomatonGraph(
+        tuple(int(s) for s in automaton.states), int(automaton.initial), frozenset(int(s) for s in automaton.accepting), edges
+    )
+
+
+def layered_layout(graph: AutomatonGraph, sweeps: int = 4) -> dict[int, tuple[float, float]]:
+    """Positions (x, y) of every state: layer by BFS depth from the initial state, top to bottom."""
+    succ: dict[int, list[int]] = defaultdict(list)
+    pred: dict[int, list[int]] = defaultdict(list)
+    for s, d in graph.merged:
+        if s != d:
+            succ[s].append(d)
+            pred[d].append(s)
+    depth = {graph.initial: 0}
+    queue = deque([graph.initial])
+    while queue:
+        s = queue.popleft()
+        for d in succ[s]:
+            if d not in depth:
+                depth[d] = depth[s] + 1
+                queue.append(d)
+    last = max(depth.values(), default=0)
+    for s in graph.states:  # unreachable states go in a layer of their own below
+        depth.setdefault(s, last + 1)
+    layers: dict[int, list[int]] = defaultdict(list)
+    for s in graph.states:
+        layers[depth[s]].append(s)
+    order = {s: i for layer in layers.values() for i, s in enumerate(layer)}
+
+    def barycentre(s: int, neighbours: dict[int, list[int]]) -> float:
+        ns = [order[n] for n in neighbours[s] if n in order]
+        return sum(ns) / len(ns) if ns else order[s]
+
+    keys = sorted(layers)
+    for sweep in range(sweeps):
+        down = sweep % 2 == 0
+        for k in keys[1:] if down else keys[-2::-1]:
+            neighbours = pred if down else succ
+            layers[k].sort(key=lambda s: (barycentre(s, neighbours), s))
+            order.update({s: i for i, s in enumerate(layers[k])})
+
+    width = max(len(v) for v in layers.values())
+    pos = {}
+    for k in keys:
+        layer = layers[k]
+        offset = (width - len(layer)) * NODE_GAP / 2
+        for i, s in enumerate(layer):
+            pos[s] = (MARGIN + 70.0 + NODE_RADIUS + offset + i * NODE_GAP, MARGIN + NODE_RADIUS + k * LAYER_GAP)
+    return pos
+
+
+def _short(label: str) -> str:
+    return label if len(label) <= MAX_LABEL_CHARS else label[: MAX_LABEL_CHARS - 1] + "…"
+
+
+def _edge_path(p: tuple[float, float], q: tuple[float, float], bend: float) -> tuple[str, tuple[float, float]]:
+    """SVG path of a curve from circle p to circle q bent sideways by ``bend``; and its midpoint."""
+    (x1, y1), (x2, y2) = p, q
+    dx, dy = x2 - x1, y2 - y1
+    dist = math.hypot(dx, dy) or 1.0
+    nx, ny = -dy / dist, dx / dist
+    cx, cy = (x1 + x2) / 2 + nx * bend, (y1 + y2) / 2 + ny * bend
+    # Start and end on the circles, heading towards the control point.
+    def on_circle(x, y, tx, ty):
+        ux, uy = tx - x, ty - y
+        n = math.hypot(ux, uy) or 1.0
+        return x + ux / n * NODE_RADIUS, y + uy / n * NODE_RADIUS
+
+    sx, sy = on_circle(x1, y1, cx, cy)
+    ex, ey = on_circle(x2, y2, cx, cy)
+    mid = (0.25 * sx + 0.5 * cx + 0.25 * ex, 0.25 * sy + 0.5 * cy + 0.25 * ey)
+    return f"M{sx:.1f},{sy:.1f} Q{cx:.1f},{cy:.1f} {ex:.1f},{ey:.1f}", mid
+
+
+def _loop_path(p: tuple[float, float]) -> tuple[str, tuple[float, float]]:
+    x, y = p
+    r = NODE_RADIUS
+    return (
+        f"M{x + r * 0.8:.1f},{y - r * 0.6:.1f} C{x + r * 3.2:.1f},{y - r * 1.8:.1f} "
+        f"{x + r * 3.2:.1f},{y + r * 1.8:.1f} {x + r * 0.8:.1f},{y + r * 0.6:.1f}",
+        (x + r * 2.6, y + 3.0),
+    )
+
+
+def automaton_svg(
+    graph: AutomatonGraph,
+    current: int | None = None,
+    run: tuple[int, ...] = (),
+    title: str = "",
+) -> str:
+    """Inline SVG of ``graph``; ``current`` is filled, the edges along ``run`` are drawn in blue.
+
+    Initial state: an incoming arrow; accepting states: a double circle (thesis Fig. 3.4 style).
+    Every edge has a ``<title>`` with its full label (hover tooltip).
+    """
+    pos = layered_layout(graph)
+    run_edges = {(a, b) for a, b in zip(run, run[1:])}
+    visited = set(run)
+    xs = [x for x, _ in pos.values()]
+    ys = [y for _, y in pos.values()]
+    w = max(xs) + NODE_RADIUS + MARGIN + 150
+    h = max(ys) + NODE_RADIUS + MARGIN
+    many = len(graph.merged) > MAX_DRAWN_LABELS
+    out = [
+        f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {w:.0f} {h:.0f}" width="100%" '
+        f'style="max-height:70vh;font-family:sans-serif" data-states="{len(graph.states)}" '
+        f'data-edges="{len(graph.edges)}" role="img" aria-label="task automaton">',
+        "<defs>",
+        *(
+            f'<marker id="arrow-{name}" viewBox="0 0 10 10" refX="9" refY="5" markerWidth="8" '
+            f'markerHeight="8" markerUnits="userSpaceOnUse" orient="auto-start-reverse"><path d="M0,0 L10,5 L0,10 z" fill="{COLOURS[name]}"/></marker>'
+            for name in ("edge", "run_edge", "initial")
+        ),
+        "</defs>",
+    ]
+    if title:
+        out.append(f'<text x="6" y="14" font-size="11" fill="#555">{html.escape(title)}</text>')
+    labels = []
+    for (s, d), label in sorted(graph.merged.items(), key=lambda kv: (kv[0] in run_edges, kv[0])):
+        on_run = (s, d) in run_edges
+        if s == d:
+            path, mid = _loop_path(pos[s])
+        else:
+            back = pos[d][1] <= pos[s][1]
+            both = (d, s) in graph.merged
+            bend = 0.0
+            if back or both:
+                bend = 22.0 if s < d else -22.0
+            if abs(pos[d][1] - pos[s][1]) > LAYER_GAP * 1.5 or (pos[d][1] == pos[s][1]):
+                bend += 28.0 if s < d else -28.0
+            path, mid = _edge_path(pos[s], pos[d], bend)
+        colour = COLOURS["run_edge"] if on_run else COLOURS["edge"]
+        marker = "run_edge" if on_run else "edge"
+        width = 2.6 if on_run else 1.2
+        cls = "edge run" if on_run else "edge"
+        out.append(
+            f'<path class="{cls}" d="{path}" fill="none" stroke="{colour}" stroke-width="{width}" '
+            f'marker-end="url(#arrow-{marker})"><title>{s} → {d}: {html.escape(label)}</title></path>'
+        )
+        if not many or on_run:
+            anchor = "start" if s == d else "middle"
+            labels.append(
+                f'<text x="{mid[0]:.1f}" y="{mid[1]:.1f}" font-size="9" text-anchor="{anchor}" '
+                f'fill="{COLOURS["run_edge"] if on_run else COLOURS["label"]}" paint-order="stroke" '
+                f'stroke="#fff" stroke-width="3">{html.escape(_short(label))}<title>{html.escape(label)}</title></text>'
+            )
+    ix, iy = pos[graph.initial]
+    out.append(
+        f'<path d="M{ix - NODE_RADIUS - 22:.1f},{iy:.1f} L{ix - NODE_RADIUS - 1:.1f},{iy:.1f}" '
+        f'stroke="{COLOURS["initial"]}" stroke-width="1.5" marker-end="url(#arrow-initial)"/>'
+    )
+    for s in graph.states:
+        x, y = pos[s]
+        fill = COLOURS["current"] if s == current else COLOURS["visited"] if s in visited else COLOURS["node"]
+        cls = "state" + (" current" if s == current else "") + (" accepting" if s in graph.accepting else "")
+        out.append(f'<g class="{cls}" data-state="{s}">')
+        out.append(
+            f'<circle cx="{x:.1f}" cy="{y:.1f}" r="{NODE_RADIUS}" fill="{fill}" stroke="{COLOURS["node_stroke"]}" stroke-width="1.4"/>'
+        )
+        if s in graph.accepting:
+            out.append(
+                f'<circle cx="{x:.1f}" cy="{y:.1f}" r="{NODE_RADIUS - 4}" fill="none" stroke="{COLOURS["node_stroke"]}" stroke-width="1.2"/>'
+            )
+        out.append(f'<text x="{x:.1f}" y="{y + 4:.1f}" font-size="12" text-anchor="middle">{s}</text></g>')
+    out.extend(labels)
+    out.append("</svg>")
+    return "".join(out)
