@@ -1,0 +1,172 @@
+"""Table 4.1 as one table: the constraints and the control objective of each executed action.
+
+:data:`TABLE_4_1` maps every :class:`~core.steps.ActionKind` to an :class:`ActionSpec` that names the
+objective ("pose", "plane" or None for gripper actions), the constraint families it switches on and
+which object the object cylinders leave out. Pose targets and the target plane are computed from
+the *current* :class:`WorldState` (:func:`pose_target`, :func:`target_plane`), so the controller
+follows objects and regions that move.
+
+Targets (Fig. 3.5):
+
+* pre-move: on the object's vertical centre line, ``approach_height`` above its top, pointing down;
+* move: on the centre line at ``grasp_height`` above the object's base (the grasp pose);
+* post-grasp hold: ``approach_height`` above the top the object had at the source, same x, y;
+* hold: the intermediate point ``inter`` of the scene;
+* relaxed hold: distance 0 to the horizontal target plane ``grasp_height`` above the region centre
+  (where the held object touches the table), inside the region of interest;
+* post-place move: on the placed object's centre line, ``approach_height`` above its top.
+
+Pose targets point the gripper down with the yaw that lines the fingers up with a face of the
+object (the one of the four closest to the current yaw) for pre-move and move, and keep the
+current yaw for the other actions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from core.geometry import Plane
+from core.robot import EndEffector, pointing_down
+from core.steps import ActionKind
+
+# constraint families (rows of Table 4.1)
+VELOCITY = "W(qdot)"  # joint velocity and position limits
+ENVIRONMENT = "W(pi_1..3)"  # table and walls
+OBJECTS = "W(c_j)"  # semi-infinite object cylinders
+ROBOT_AXIS = "W(l_z)"  # cylinder about the robot z axis
+CENTRE_LINE = "W(l_object)"  # object centre line
+APPROACH_CONE = "W(l_z,cone)"  # end-effector axis line-cone
+REGION = "region"  # W(pi_4..7) for square regions, W(l_cone^point) for circular regions
+
+EXCLUDE_NONE = "none"
+EXCLUDE_ACTION_OBJECT = "action object"  # the object approached (move) or just placed (post-place move)
+EXCLUDE_HELD = "held"  # j != o_gripper
+
+
+@dataclass(frozen=True)
+class ActionSpec:
+    """One row of Table 4.1."""
+
+    objective: str | None
+    constraints: tuple[str, ...] = ()
+    exclude: str = EXCLUDE_NONE
+
+
+_COMMON = (VELOCITY, ENVIRONMENT, OBJECTS, ROBOT_AXIS, APPROACH_CONE)
+
+TABLE_4_1: dict[ActionKind, ActionSpec] = {
+    ActionKind.PRE_MOVE: ActionSpec("pose", _COMMON, EXCLUDE_NONE),
+    ActionKind.MOVE: ActionSpec("pose", _COMMON + (CENTRE_LINE,), EXCLUDE_ACTION_OBJECT),
+    ActionKind.GRASP: ActionSpec(None),
+    ActionKind.POST_GRASP_HOLD: ActionSpec("pose", _COMMON, EXCLUDE_HELD),
+    ActionKind.HOLD: ActionSpec("pose", _COMMON, EXCLUDE_HELD),
+    ActionKind.RELAXED_HOLD: ActionSpec("plane", _COMMON + (REGION,), EXCLUDE_HELD),
+    ActionKind.PLACE: ActionSpec(None),
+    ActionKind.POST_PLACE_MOVE: ActionSpec("pose", _COMMON, EXCLUDE_ACTION_OBJECT),
+}
+"""Table 4.1. The move excludes the approached object's cylinder (the end-effector must enter it)
+and the post-place move the placed one (it starts inside it); the region family is the four planes
+W(pi_4..7) for square regions and the point-cone W(l_cone^point) for circular regions."""
+
+
+@dataclass
+class WorldState:
+    """What the controller reads from the world each step.
+
+    ``objects``: name -> 4x4 pose of the cuboid's geometric centre (world); ``held``: the object in
+    the gripper or None; ``regions``: location name -> region centre on the table top (3,), plus the
+    scene's ``inter`` point under the name ``"inter"``.
+    """
+
+    objects: dict[str, np.ndarray]
+    regions: dict[str, np.ndarray]
+    held: str | None = None
+    object_size: float = 0.08
+    placement: dict[str, str] = field(default_factory=dict)
+
+    @classmethod
+    def initial(cls, scene, placement: dict[str, str] | None = None) -> "WorldState":
+        """Objects resting at the centres of their locations (the scene's initial placement by default)."""
+        placement = dict(placement or scene.initial_placement)
+        regions = {loc.name: np.array(loc.center, dtype=float) + [0.0, 0.0, scene.table_top] for loc in scene.locations}
+        if scene.robot is not None:
+            regions["inter"] = np.array(scene.robot.inter, dtype=float)
+        half = scene.object_size / 2.0
+        objects = {}
+        for name, loc in placement.items():
+            T = np.eye(4)
+            T[:3, 3] = regions[loc] + [0.0, 0.0, half]
+            objects[name] = T
+        return cls(objects, regions, None, scene.object_size, placement)
+
+    def object_base(self, name: str) -> np.ndarray:
+        """Centre of the object's bottom face."""
+        T = self.objects[name]
+        return T[:3, 3] - T[:3, 2] * (self.object_size / 2.0)
+
+    def object_top(self, name: str) -> np.ndarray:
+        T = self.objects[name]
+        return T[:3, 3] + T[:3, 2] * (self.object_size / 2.0)
+
+    def object_yaw(self, name: str) -> float:
+        R = self.objects[name][:3, :3]
+        return float(np.arctan2(R[1, 0], R[0, 0]))
+
+    def region(self, location: str) -> np.ndarray:
+        try:
+            return self.regions[location]
+        except KeyError:
+            raise KeyError(f"no region {location!r} in the world state; known: {', '.join(self.regions)}") from None
+
+
+def ee_yaw(rotation: np.ndarray) -> float:
+    """Yaw of a (roughly) downward-pointing end-effector frame, inverse of :func:`pointing_down`."""
+    y = rotation[:, 1]
+    return float(np.arctan2(-y[0], y[1]))
+
+
+def face_yaw(object_yaw: float, current: float) -> float:
+    """The yaw among object_yaw + k pi/2 closest to ``current`` (a cuboid looks the same every 90°)."""
+    k = np.round((current - object_yaw) / (np.pi / 2.0))
+    return float(object_yaw + k * np.pi / 2.0)
+
+
+def pose_target(kind: ActionKind, obj: str, location: str, world: WorldState, scene, ee: EndEffector,
+                start: EndEffector | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(position, rotation) of the pose objective of ``kind`` from the current world and end-effector.
+
+    ``start`` is the end-effector at the action's start (used to keep the yaw and the x, y of the
+    post-grasp hold); defaults to ``ee``.
+    """
+    start = start or ee
+    spec = scene.robot
+    keep = pointing_down(ee_yaw(start.rotation))
+    if kind in (ActionKind.PRE_MOVE, ActionKind.MOVE):
+        base, top = world.object_base(obj), world.object_top(obj)
+        rot = pointing_down(face_yaw(world.object_yaw(obj), ee_yaw(start.rotation)))
+        if kind is ActionKind.PRE_MOVE:
+            return np.array([base[0], base[1], top[2] + spec.approach_height]), rot
+        return np.array([base[0], base[1], base[2] + spec.grasp_height]), rot
+    if kind is ActionKind.POST_GRASP_HOLD:
+        z = start.position[2] - spec.grasp_height + world.object_size + spec.approach_height
+        return np.array([start.position[0], start.position[1], z]), keep
+    if kind is ActionKind.HOLD:
+        return np.array(world.regions.get("inter", spec.inter), dtype=float), keep
+    if kind is ActionKind.POST_PLACE_MOVE:
+        base, top = world.object_base(obj), world.object_top(obj)
+        return np.array([base[0], base[1], top[2] + spec.approach_height]), keep
+    raise ValueError(f"{kind.title} has no pose target (Table 4.1)")
+
+
+def target_plane(location: str, world: WorldState, scene) -> Plane:
+    """The relaxed hold's target plane: horizontal, ``grasp_height`` above the region centre (eq. 4.24)."""
+    c = world.region(location)
+    return Plane(np.array([0.0, 0.0, 1.0]), float(c[2] + scene.robot.grasp_height))
+
+
+def cylinder_objects(spec: ActionSpec, obj: str, world: WorldState) -> list[str]:
+    """Objects that get a cylinder W(c_j) in this action."""
+    skip = {EXCLUDE_NONE: None, EXCLUDE_ACTION_OBJECT: obj, EXCLUDE_HELD: world.held or obj}[spec.exclude]
+    return [name for name in world.objects if name != skip and name != world.held]

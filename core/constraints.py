@@ -1,0 +1,356 @@
+"""Vector-field-inequality constraints of thesis §4.2, one small class each.
+
+Every constraint writes its rows of ``lower <= W qdot <= upper`` into buffers handed to it by the QP
+(:meth:`Constraint.write`), so that a control step allocates nothing. An inequality of the thesis's
+form ``W qdot <= w`` has ``lower = -inf``; an equality has ``lower = upper``. The constraint keeps
+the signed distances it guards from its last evaluation (``values``, named by ``labels``; positive
+means safe) for traces and the viewer, and its geometry (``geometry``) for drawing.
+
+Joint position and velocity limits are bounds on qdot itself (:class:`JointPositionLimits`,
+:class:`JointVelocityLimits`); the QP intersects them into one box.
+
+All point Jacobians are those of the end-effector position p: ``J_p`` (3x6) with dp/dt = J_p qdot.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, Sequence
+
+import numpy as np
+
+from core.geometry import ConeTrunk, Cylinder, Line, Plane, PyramidTrunk
+from core.robot import DOWN, EndEffector
+
+INF = np.inf
+
+
+class Constraint(Protocol):
+    """What the QP needs from a constraint."""
+
+    name: str
+    n_rows: int
+    labels: tuple[str, ...]
+    values: np.ndarray
+
+    def write(self, ee: EndEffector, A: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+        """Write this constraint's ``n_rows`` rows into the views ``A`` (n_rows x 6), ``lower``, ``upper``."""
+
+
+class BoxLimit(Protocol):
+    """A limit that bounds qdot directly."""
+
+    name: str
+
+    def bounds(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+        """Tighten ``lower <= qdot <= upper`` in place (intersect with this limit)."""
+
+
+# ---- planes -------------------------------------------------------------------------------------
+
+
+class PlaneKeepOut:
+    """Plane constraints W(pi_i) (eq. 4.8): -J_{p,n_pi} qdot <= eta_pi (d_{p,n_pi} - d_pi,safe).
+
+    ``planes`` have normals pointing to the allowed side; one row per plane, all computed together.
+    Used for the table and walls (W(pi_1..3)) and for the four side planes of the pyramid trunk
+    (W(pi_4..7)).
+    """
+
+    def __init__(self, name: str, planes: Sequence[tuple[str, np.ndarray, float]], eta: float, safe: float):
+        self.name = name
+        self.labels = tuple(p[0] for p in planes)
+        self.n_rows = len(planes)
+        self.normals = np.array([np.asarray(p[1], dtype=float) for p in planes]).reshape(-1, 3)
+        self.offsets = np.array([float(p[2]) for p in planes]) + safe
+        self.eta = float(eta)
+        self.safe = float(safe)
+        self.values = np.zeros(self.n_rows)
+
+    @classmethod
+    def of(cls, name: str, planes: Sequence, eta: float, safe: float, labels: Sequence[str] | None = None) -> "PlaneKeepOut":
+        """From objects with ``normal`` and ``offset`` (``geometry.Plane`` or ``scene.ConstraintPlane``)."""
+        labels = labels or [getattr(p, "name", f"{name}_{i + 1}") for i, p in enumerate(planes)]
+        return cls(name, [(lab, p.normal, p.offset) for lab, p in zip(labels, planes)], eta, safe)
+
+    def set_planes(self, planes: Sequence) -> None:
+        """Move the planes (same count) without rebuilding the QP."""
+        self.normals[:] = [p.normal for p in planes]
+        self.offsets[:] = [p.offset + self.safe for p in planes]
+
+    @property
+    def geometry(self) -> tuple[Plane, ...]:
+        return tuple(Plane(n.copy(), float(d - self.safe)) for n, d in zip(self.normals, self.offsets))
+
+    def write(self, ee, A, lower, upper):
+        np.dot(self.normals, ee.position, out=self.values)
+        self.values -= self.offsets  # d~ = d - d_safe
+        np.dot(self.normals, ee.jacobian[:3], out=A)
+        np.negative(A, out=A)
+        np.multiply(self.values, self.eta, out=upper)
+        lower[:] = -INF
+
+
+# ---- cylinders ----------------------------------------------------------------------------------
+
+
+class ObjectCylinders:
+    """Semi-infinite cylinders around non-manipulated objects, cut by a plane (eqs. 4.9-4.10).
+
+    The restricted zone of object j is {p : D_{p,l_j} < R^2 and p_z < z_cut,j}: within R of the
+    object's vertical centre line and below the horizontal cut plane ``cut_height`` above the
+    object's base (our reading of d_pi,safe = 0.15 m of Table 6.2). The end-effector is safe if it is
+    outside the radius *or* above the cut plane; the guarded signed distance is
+    d~_j = max(d_{p,l_j} - R, p_z - z_cut,j). One row per object, chosen like eq. 4.10: below the cut
+    plane (more precisely, where the radial term is the larger of the two) the cylinder row
+    -J_{p,l_j} qdot <= eta_l (D_{p,l_j} - R^2); otherwise the plane row -J_{p,n_pi_j} qdot <=
+    eta_pi (p_z - z_cut,j). This never emits eq. 4.10's zero Jacobian with the negative bound
+    eta_l (D - R^2) that a literal reading gives above the object.
+    """
+
+    def __init__(self, names: Sequence[str], bases: np.ndarray, radius: float, cut_height: float,
+                 eta_line: float, eta_plane: float, name: str = "W(c_j)"):
+        self.name = name
+        self.objects = tuple(names)
+        self.labels = tuple(f"cylinder:{n}" for n in names)
+        self.n_rows = len(self.objects)
+        self.bases = np.array(bases, dtype=float).reshape(self.n_rows, 3)
+        self.radius = float(radius)
+        self.cut_height = float(cut_height)
+        self.eta_line = float(eta_line)
+        self.eta_plane = float(eta_plane)
+        self.values = np.zeros(self.n_rows)
+
+    def set_bases(self, bases: np.ndarray) -> None:
+        """Object base centres (k x 3) from the current world state."""
+        self.bases[:] = bases
+
+    @property
+    def geometry(self) -> tuple[tuple[Cylinder, Plane], ...]:
+        return tuple(
+            (Cylinder(Line.through(b, (0, 0, 1)), self.radius), Plane(np.array([0.0, 0, 1]), float(b[2] + self.cut_height)))
+            for b in self.bases
+        )
+
+    def write(self, ee, A, lower, upper):
+        p, Jp = ee.position, ee.jacobian[:3]
+        r = p[:2] - self.bases[:, :2]  # perpendicular offset from each vertical centre line
+        D = np.einsum("ij,ij->i", r, r)
+        radial = np.sqrt(D) - self.radius
+        vertical = p[2] - (self.bases[:, 2] + self.cut_height)
+        use_line = radial >= vertical
+        np.maximum(radial, vertical, out=self.values)
+        line_rows = -2.0 * (r @ Jp[:2])  # -J_{p,l} with J_{p,l} = 2 r^T J_p
+        A[:] = np.where(use_line[:, None], line_rows, -Jp[2])
+        upper[:] = np.where(use_line, self.eta_line * (D - self.radius**2), self.eta_plane * vertical)
+        lower[:] = -INF
+
+
+class RobotAxisCylinder:
+    """Infinite cylinder about the robot base z axis (eq. 4.11): -J_{p,l_z} qdot <= eta_l (D_{p,l_z} - R_z^2)."""
+
+    n_rows = 1
+
+    def __init__(self, base: np.ndarray, radius: float, eta: float, name: str = "W(l_z)"):
+        self.name = name
+        self.labels = ("robot_axis",)
+        self.base = np.asarray(base, dtype=float).reshape(3).copy()
+        self.radius = float(radius)
+        self.eta = float(eta)
+        self.values = np.zeros(1)
+
+    @property
+    def geometry(self) -> Cylinder:
+        return Cylinder(Line.through(self.base, (0, 0, 1)), self.radius)
+
+    def write(self, ee, A, lower, upper):
+        r = ee.position[:2] - self.base[:2]
+        D = float(r @ r)
+        self.values[0] = np.sqrt(D) - self.radius
+        np.dot(r, ee.jacobian[:2], out=A[0])
+        A[0] *= -2.0
+        upper[0] = self.eta * (D - self.radius**2)
+        lower[0] = -INF
+
+
+# ---- lines --------------------------------------------------------------------------------------
+
+
+class CentreLine:
+    """Object centre-line constraint W(l_object) (eq. 4.12), as two equality rows.
+
+    Eq. 4.12 reads J_{p,l} qdot = 0 with J_{p,l} = 2 r^T J_p the gradient of the squared distance
+    D_{p,l}; on the line r = 0, so that row is zero and constrains nothing. Instead the velocity
+    components along two unit vectors e_1, e_2 perpendicular to the line are fixed:
+    e_i^T J_p qdot = -k e_i^T r, which keeps the end-effector on the line and pulls it back with gain
+    k (``line_gain``) if it is off. ``values`` holds the distance to the line d_{p,l} (eq. 5.11).
+    """
+
+    n_rows = 2
+
+    def __init__(self, point: np.ndarray, direction=(0.0, 0.0, 1.0), gain: float = 10.0, object_name: str = "",
+                 name: str = "W(l_object)"):
+        self.name = name
+        self.labels = (f"line:{object_name}" if object_name else "line",)
+        self.gain = float(gain)
+        self.values = np.zeros(1)
+        self._perp = np.zeros((2, 3))
+        self.set_line(point, direction)
+
+    def set_line(self, point: np.ndarray, direction=(0.0, 0.0, 1.0)) -> None:
+        self.line = Line.through(point, direction)
+        self._point = self.line.point
+        l = self.line.direction
+        ref = np.array([1.0, 0.0, 0.0]) if abs(l[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        e1 = ref - (ref @ l) * l
+        e1 /= np.linalg.norm(e1)
+        self._perp[0] = e1
+        self._perp[1] = np.cross(l, e1)
+
+    @property
+    def geometry(self) -> Line:
+        return self.line
+
+    def write(self, ee, A, lower, upper):
+        off = self._perp @ (ee.position - self._point)  # perpendicular components of r
+        self.values[0] = np.sqrt(off @ off)
+        np.dot(self._perp, ee.jacobian[:3], out=A)
+        np.multiply(off, -self.gain, out=upper)
+        lower[:] = upper
+
+
+class ApproachCone:
+    """Line-cone W(l_z,cone) (Quiroz-Omaña and Adorno 2019): the approach axis within phi_safe of ``axis``.
+
+    With a the end-effector approach axis and t the cone axis (down), the distance
+    D = ||a - t||^2 = 2 - 2 cos(phi) must stay below D_safe = 2 - 2 cos(phi_safe):
+    J_D qdot <= eta (D_safe - D), with J_D = -2 (a x t)^T J_w since da/dt = w x a.
+    ``values`` holds phi_safe - phi (rad).
+    """
+
+    n_rows = 1
+
+    def __init__(self, angle: float, eta: float, axis: np.ndarray = DOWN, name: str = "W(l_z,cone)"):
+        self.name = name
+        self.labels = ("approach_cone",)
+        self.angle = float(angle)
+        self.eta = float(eta)
+        self.axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+        self.d_safe = 2.0 - 2.0 * np.cos(self.angle)
+        self.values = np.zeros(1)
+
+    @property
+    def geometry(self) -> tuple[np.ndarray, float]:
+        return self.axis, self.angle
+
+    def write(self, ee, A, lower, upper):
+        a = ee.rotation[:, 0]
+        c = float(a @ self.axis)
+        self.values[0] = self.angle - np.arccos(min(1.0, max(-1.0, c)))
+        np.dot(np.cross(a, self.axis), ee.jacobian[3:], out=A[0])
+        A[0] *= -2.0
+        upper[0] = self.eta * (self.d_safe - (2.0 - 2.0 * c))
+        lower[0] = -INF
+
+
+# ---- regions of interest ------------------------------------------------------------------------
+
+
+class PointCone:
+    """Point-cone constraint W(l_cone^point) (eq. 4.23) keeping p inside the inverted cone trunk.
+
+    Set-up (eqs. 4.13-4.15) is :meth:`ConeTrunk.around`, done once per action. Per step (eqs.
+    4.16-4.17): h_c = d^pi_{p,pi}, R'^2 = ((h + h_c) tan phi)^2 = (r + (h_c - anchor) tan phi)^2,
+    D~_l = R'^2 - D^2 with D^2 the squared distance to the axis, and the row
+    [J_{p,l} - 2 tan(phi) R' J_{p,pi}] qdot <= eta_l D~_l  (2 tan^2(phi)(h + h_c) = 2 tan(phi) R').
+    ``values`` holds R' - D (m), positive inside.
+    """
+
+    n_rows = 1
+
+    def __init__(self, trunk: ConeTrunk, eta: float, name: str = "W(l_cone^point)"):
+        self.name = name
+        self.labels = ("point_cone",)
+        self.eta = float(eta)
+        self.values = np.zeros(1)
+        self.set_trunk(trunk)
+
+    def set_trunk(self, trunk: ConeTrunk) -> None:
+        self.trunk = trunk
+        self._n = trunk.target_plane.normal.copy()
+        self._d = float(trunk.target_plane.offset)
+        self._c = trunk.center.copy()
+        self._r = trunk.radius
+        self._tan = trunk.tan_phi
+        self._anchor = trunk.anchor
+        self._row = np.zeros(3)
+
+    @property
+    def geometry(self) -> ConeTrunk:
+        return self.trunk
+
+    def write(self, ee, A, lower, upper):
+        p = ee.position
+        n = self._n
+        h_c = float(n @ p) - self._d
+        v = p - self._c
+        perp = v - (v @ n) * n
+        D2 = float(perp @ perp)
+        R1 = self._r + self._tan * (h_c - self._anchor)  # R' (eq. 4.16)
+        self.values[0] = R1 - np.sqrt(D2)
+        row = self._row
+        np.multiply(perp, 2.0, out=row)  # J_{p,l} = 2 perp^T J_p
+        row -= (2.0 * self._tan * R1) * n  # - 2 tan^2(phi)(h + h_c) J_{p,pi}
+        np.dot(row, ee.jacobian[:3], out=A[0])
+        upper[0] = self.eta * (R1 * R1 - D2)  # eta_l D~_l (eqs. 4.17, 4.23)
+        lower[0] = -INF
+
+
+def pyramid_planes(trunk: PyramidTrunk, eta: float, safe: float) -> PlaneKeepOut:
+    """The four side planes W(pi_4..7) of an inverted pyramid trunk (eq. 5.17) as plane constraints."""
+    return PlaneKeepOut.of("W(pi_4..7)", trunk.planes, eta, safe, labels=[f"square_{i}" for i in range(1, 5)])
+
+
+# ---- joint limits -------------------------------------------------------------------------------
+
+
+class JointPositionLimits:
+    """Joint position limits, part of W(qdot) (Quiroz-Omaña and Adorno 2018, §4.1.2; Table 6.2).
+
+    k (q_max' - q) / T >= qdot >= k (q_min' - q) / T for the revolute joints, with the range shrunk by
+    beta about its middle: q_max', q_min' = m +- beta (q_max - q_min) / 2, m = (q_max + q_min) / 2.
+    (beta q_max, beta q_min taken literally would *widen* a positive lower limit such as the Jaco's
+    0.82 rad.) Continuous joints are unlimited.
+    """
+
+    def __init__(self, lower: np.ndarray, upper: np.ndarray, gain: float, beta: float, period: float,
+                 name: str = "W(q)"):
+        self.name = name
+        lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+        finite = np.isfinite(lower) & np.isfinite(upper)
+        lo, hi = np.where(finite, lower, 0.0), np.where(finite, upper, 0.0)
+        mid = (lo + hi) / 2.0
+        half = np.where(finite, beta * (hi - lo) / 2.0, INF)
+        self.lower = np.where(finite, mid - half, -INF)
+        self.upper = np.where(finite, mid + half, INF)
+        self.rate = gain / period
+        self._tmp = np.zeros(len(lower))
+
+    def bounds(self, q, lower, upper):
+        np.subtract(self.lower, q, out=self._tmp)
+        self._tmp *= self.rate
+        np.maximum(lower, self._tmp, out=lower)
+        np.subtract(self.upper, q, out=self._tmp)
+        self._tmp *= self.rate
+        np.minimum(upper, self._tmp, out=upper)
+
+
+class JointVelocityLimits:
+    """Joint velocity limits, part of W(qdot): -qdot_max <= qdot <= qdot_max."""
+
+    def __init__(self, limit: np.ndarray, name: str = "W(qdot)"):
+        self.name = name
+        self.limit = np.asarray(limit, dtype=float).copy()
+
+    def bounds(self, q, lower, upper):
+        np.maximum(lower, -self.limit, out=lower)
+        np.minimum(upper, self.limit, out=upper)

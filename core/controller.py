@@ -1,0 +1,263 @@
+"""The constrained motion controller (thesis §4.1, Table 4.1, Table 6.3).
+
+Per action, :meth:`MotionController.begin` picks the objective and the constraints of Table 4.1
+(:mod:`core.actions`), sets up the region of interest once (eqs. 4.13-4.15 and their square
+analogue) and builds one persistent QP with a fixed number of rows. Every 5 ms control period,
+:meth:`MotionController.step` reads the current joint angles and :class:`WorldState`, refreshes the
+targets and constraint geometry, fills the QP rows and solves for the joint velocities:
+
+    qdot = argmin ||J qdot + eta x~||^2 + lambda ||qdot||^2  s.t.  W qdot <= w     (eqs. 4.1, 4.24)
+
+Stop criteria (Table 6.3): ``converged`` once the task error norm is at or below 0.009;
+``stalled`` once the change of the task error between two steps, ||x~_k - x~_(k-1)||, has stayed
+below the stability threshold for 100 consecutive steps without converging (a local minimum), or
+after ``max_steps``. ``infeasible`` / ``solver_error`` report a failed QP with the reason.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from core import actions as A
+from core.actions import TABLE_4_1, ActionSpec, WorldState, pose_target, target_plane
+from core.constraints import (
+    ApproachCone,
+    CentreLine,
+    JointPositionLimits,
+    JointVelocityLimits,
+    ObjectCylinders,
+    PlaneKeepOut,
+    PointCone,
+    RobotAxisCylinder,
+    pyramid_planes,
+)
+from core.geometry import ConeTrunk, PyramidTrunk
+from core.objectives import PlaneDistanceObjective, PoseObjective
+from core.params import ConstraintParams, ControllerParams
+from core.qp import ControlQP
+from core.robot import Jaco
+from core.steps import ActionKind, ExecutedAction
+
+__all__ = ["MotionController", "StepResult", "WorldState", "ControlError"]
+
+STATUSES = ("running", "converged", "stalled", "infeasible", "solver_error")
+
+
+class ControlError(ValueError):
+    """An action the controller cannot set up (unknown object or location, scene without geometry)."""
+
+
+@dataclass
+class StepResult:
+    """Outcome of one control step."""
+
+    qdot: np.ndarray
+    status: str
+    task_error: float
+    distances: dict[str, float] = field(default_factory=dict)
+    message: str = ""
+
+    @property
+    def done(self) -> bool:
+        return self.status != "running"
+
+    @property
+    def ok(self) -> bool:
+        return self.status in ("running", "converged")
+
+
+class MotionController:
+    """Table 4.1 controller for the Jaco in ``scene``; ``begin`` an action, then ``step`` every period."""
+
+    def __init__(self, scene, robot: Jaco | None = None, constraint_params: ConstraintParams | None = None,
+                 params: ControllerParams | None = None):
+        if not scene.has_geometry:
+            raise ControlError(f"scene {scene.name!r} has no robot/table geometry: the controller needs the [robot] and [table] sections")
+        self.scene = scene
+        self.robot = robot or Jaco.from_scene(scene)
+        self.cp = constraint_params or ConstraintParams()
+        self.params = params or ControllerParams()
+        self.object_radius = scene.object_size * np.sqrt(2.0) / 2.0  # R of Table 6.2 (0.0566 for l = 0.08)
+        self.action: ExecutedAction | None = None
+        self.spec: ActionSpec | None = None
+        self.objective = None
+        self.constraints: list = []
+        self.limits: list = []
+        self.region_of_interest: PyramidTrunk | ConeTrunk | None = None
+        self.steps = 0
+        self._qp: ControlQP | None = None
+
+    # ---- set-up --------------------------------------------------------------------------------
+    def begin(self, action: ExecutedAction, q: np.ndarray, world: WorldState) -> None:
+        """Set up ``action`` from joint angles ``q`` and the world: objective, constraints, region, QP."""
+        spec = TABLE_4_1[action.kind]
+        self._check(action, world)
+        self.action, self.spec = action, spec
+        self.steps = 0
+        self._stable = 0
+        self._last_error = None
+        self.region_of_interest = None
+        self.constraints, self.limits = [], []
+        self.objective = None
+        self._qp = None
+        if spec.objective is None:
+            return
+        q = np.asarray(q, dtype=float)
+        ee = self.robot.forward(q)
+        self._start = _copy_ee(ee)
+        cp, scene = self.cp, self.scene
+        self._cyl_names = A.cylinder_objects(spec, action.object, world)
+        builders = {
+            A.VELOCITY: self._limits,
+            A.ENVIRONMENT: lambda: [PlaneKeepOut.of("W(pi_1..3)", scene.environment_planes, cp.env_eta, cp.env_safe)],
+            A.OBJECTS: lambda: [ObjectCylinders(self._cyl_names, self._bases(world), self.object_radius,
+                                                cp.object_cut_height, cp.object_eta_line, cp.object_eta_plane)]
+            if self._cyl_names else [],
+            A.ROBOT_AXIS: lambda: [RobotAxisCylinder(self.robot.base, cp.axis_radius, cp.axis_eta)],
+            A.CENTRE_LINE: lambda: [CentreLine(world.object_base(action.object), gain=cp.line_gain, object_name=action.object)],
+            A.APPROACH_CONE: lambda: [ApproachCone(cp.cone_angle, cp.cone_eta)],
+            A.REGION: lambda: [self._region(action, ee, world)],
+        }
+        for family in spec.constraints:
+            self.constraints += builders[family]()
+        if spec.objective == "pose":
+            self.objective = PoseObjective(*pose_target(action.kind, action.object, action.location, world, scene, ee, self._start))
+        else:
+            self.objective = PlaneDistanceObjective(target_plane(action.location, world, scene))
+        n_rows = sum(c.n_rows for c in self.constraints)
+        self._qp = ControlQP(n_rows, solver=self.params.solver)
+        self._slices = []
+        i = 0
+        for c in self.constraints:
+            self._slices.append((c, slice(i, i + c.n_rows)))
+            i += c.n_rows
+        self._stability = self.params.stability(spec.objective)
+        self._prev = np.zeros(self.objective.size)
+        self._hess_diag = np.diag_indices(6)
+
+    def _limits(self) -> list:
+        r, cp = self.robot, self.cp
+        self.limits = [
+            JointPositionLimits(r.lower, r.upper, cp.joint_gain, cp.joint_range, self.params.period),
+            JointVelocityLimits(r.velocity_limit),
+        ]
+        return []
+
+    def _region(self, action, ee, world):
+        plane = target_plane(action.location, world, self.scene)
+        centre = world.region(action.location)
+        cp = self.cp
+        if self.scene.region_shape == "square":
+            self.region_of_interest = PyramidTrunk.around(plane, centre, self.scene.target_side, ee.position, margin=cp.region_margin,
+                                                           anchor=self.params.error_norm)
+            return pyramid_planes(self.region_of_interest, cp.square_eta, cp.square_safe)
+        self.region_of_interest = ConeTrunk.around(plane, centre, self.scene.target_radius, ee.position, margin=cp.region_margin,
+                                                           anchor=self.params.error_norm)
+        return PointCone(self.region_of_interest, cp.point_cone_eta)
+
+    def _bases(self, world: WorldState) -> np.ndarray:
+        return np.array([world.object_base(n) for n in self._cyl_names]).reshape(-1, 3)
+
+    def _check(self, action: ExecutedAction, world: WorldState) -> None:
+        if action.object not in world.objects:
+            raise ControlError(f"{action}: no object {action.object!r} in the world state; known: {', '.join(world.objects)}")
+        if action.kind in (ActionKind.RELAXED_HOLD,) and action.location not in world.regions:
+            raise ControlError(f"{action}: no region {action.location!r} in the world state; known: {', '.join(world.regions)}")
+
+    # ---- per step ------------------------------------------------------------------------------
+    def _refresh(self, world: WorldState, ee) -> None:
+        """Follow moving objects and regions: targets and constraint geometry from the current world."""
+        act = self.action
+        for c in self.constraints:
+            if isinstance(c, ObjectCylinders):
+                c.set_bases(self._bases(world))
+            elif isinstance(c, CentreLine):
+                base = world.object_base(act.object)
+                if np.any(np.abs(base[:2] - c._point[:2]) > 1e-9):
+                    c.set_line(base)
+        if self.objective.kind == "pose":
+            if act.kind is not ActionKind.HOLD or "inter" in world.regions:
+                self.objective.set_target(*pose_target(act.kind, act.object, act.location, world, self.scene, ee, self._start))
+        else:
+            plane = target_plane(act.location, world, self.scene)
+            roi = self.region_of_interest
+            if roi is not None and (abs(plane.offset - roi.target_plane.offset) > 1e-9
+                                    or np.any(np.abs(world.region(act.location)[:2] - roi.center[:2]) > 1e-9)):
+                self.objective.set_plane(plane)
+                for i, c in enumerate(self.constraints):
+                    if isinstance(c, (PlaneKeepOut, PointCone)) and c.name in ("W(pi_4..7)", "W(l_cone^point)"):
+                        new = self._region(act, ee, world)
+                        if isinstance(c, PointCone):
+                            c.set_trunk(new.trunk)
+                        else:
+                            c.set_planes(self.region_of_interest.planes)
+
+    def step(self, q: np.ndarray, world: WorldState) -> StepResult:
+        """One control period: joint velocities for joint angles ``q`` in ``world``."""
+        if self.action is None:
+            raise ControlError("step() before begin(): start an action first")
+        if self.objective is None:
+            return StepResult(np.zeros(6), "converged", 0.0, {}, f"{self.action}: gripper action, the arm does not move")
+        q = np.asarray(q, dtype=float)
+        ee = self.robot.forward(q)
+        self._refresh(world, ee)
+        err, J = self.objective.evaluate(ee)
+        qp = self._qp
+        p = self.params
+        np.dot(J.T, J, out=qp.H)
+        qp.H[self._hess_diag] += p.damping
+        np.dot(J.T, err, out=qp.g)
+        qp.g *= p.gain
+        for c, s in self._slices:
+            c.write(ee, qp.W[s], qp.lower[s], qp.upper[s])
+        qp.box_lo[:] = -np.inf
+        qp.box_hi[:] = np.inf
+        for lim in self.limits:
+            lim.bounds(q, qp.box_lo, qp.box_hi)
+        res = qp.solve()
+        self.steps += 1
+        norm = float(np.sqrt(err @ err))
+        distances = self.distances()
+        if res.status != "solved":
+            why = self._infeasibility() if res.status == "infeasible" else res.message
+            return StepResult(np.zeros(6), res.status, norm, distances, f"{self.action}: QP {res.status} at step {self.steps}: {why}")
+        status, message = self._stop(err, norm)
+        return StepResult(res.x.copy(), status, norm, distances, message)
+
+    def _stop(self, err: np.ndarray, norm: float) -> tuple[str, str]:
+        p = self.params
+        if norm <= p.error_norm:
+            return "converged", f"{self.action}: converged, task error {norm:.4f} <= {p.error_norm}"
+        change = float(np.linalg.norm(err - self._prev)) if self.steps > 1 else np.inf
+        self._prev[:] = err
+        self._stable = self._stable + 1 if change < self._stability else 0
+        if self._stable >= p.stability_count:
+            return "stalled", (f"{self.action}: stalled at task error {norm:.4f} (> {p.error_norm}): the error changed less than "
+                               f"{self._stability:g} per step for {p.stability_count} steps; {self._blocking()}")
+        if self.steps >= p.max_steps:
+            return "stalled", f"{self.action}: no convergence within {p.max_steps * p.period:.0f} s (task error {norm:.4f}); {self._blocking()}"
+        return "running", ""
+
+    def distances(self) -> dict[str, float]:
+        """Signed distances guarded by the active constraints at the last step (positive = safe)."""
+        out = {}
+        for c in self.constraints:
+            out.update(zip(c.labels, c.values.tolist()))
+        return out
+
+    def _blocking(self) -> str:
+        """Names of the constraints at their boundary (signed distance within 2 mm)."""
+        near = [f"{k} ({v * 1000:.1f} mm)" for k, v in self.distances().items() if v < 2e-3 and not k.startswith("line")]
+        return "blocked by " + ", ".join(near) if near else "no constraint at its boundary (local minimum of the objective)"
+
+    def _infeasibility(self) -> str:
+        neg = [f"{k} = {v * 1000:.1f} mm" for k, v in self.distances().items() if v < 0 and not k.startswith("line")]
+        return ("constraints violated: " + ", ".join(neg)) if neg else "the constraints admit no joint velocity"
+
+
+def _copy_ee(ee):
+    from core.robot import EndEffector
+
+    return EndEffector(ee.position.copy(), ee.rotation.copy(), ee.jacobian.copy())

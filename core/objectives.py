@@ -1,0 +1,64 @@
+"""Control objectives of thesis §4.3: pose control (eq. 4.1) and distance-to-plane control (eq. 4.24).
+
+Each objective gives the task error x~ = x - x_d and task Jacobian J for the current end-effector;
+the QP cost ||J qdot + eta x~||^2 + lambda ||qdot||^2 becomes 1/2 qdot^T H qdot + g^T qdot with
+H = J^T J + lambda I and g = eta J^T x~ (the same minimiser, halved).
+
+Pose error: x~ = [p - p_d; log(R R_d^T)] (m, rad), with the world-frame geometric Jacobian, whose
+rows match d/dt x~ to first order. Its norm is close to twice the norm of the thesis's
+dual-quaternion error vec8(x - x_d) (whose rotation part is about |angle|/2 and translation part
+about |p - p_d|/2), so the stop criterion 0.009 of Table 6.3 is about twice as strict here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from core.geometry import Plane
+from core.robot import EndEffector
+
+
+class PoseObjective:
+    """Pose control (eq. 4.1): drive the end-effector to ``position``, ``rotation`` (world)."""
+
+    kind = "pose"
+    size = 6
+
+    def __init__(self, position: np.ndarray, rotation: np.ndarray):
+        self.error = np.zeros(6)
+        self.set_target(position, rotation)
+
+    def set_target(self, position: np.ndarray, rotation: np.ndarray) -> None:
+        self.position = np.asarray(position, dtype=float).reshape(3).copy()
+        self.rotation = np.asarray(rotation, dtype=float).reshape(3, 3).copy()
+        self._rot_t = self.rotation.T.copy()
+
+    def evaluate(self, ee: EndEffector) -> tuple[np.ndarray, np.ndarray]:
+        """(x~, J): task error and Jacobian."""
+        np.subtract(ee.position, self.position, out=self.error[:3])
+        self.error[3:] = pin.log3(ee.rotation @ self._rot_t)
+        return self.error, ee.jacobian
+
+
+class PlaneDistanceObjective:
+    """Distance-to-plane control (eq. 4.24): d~ = d_{eff,n_pi} - d_desired, J = n^T J_p."""
+
+    kind = "plane"
+    size = 1
+
+    def __init__(self, plane: Plane, desired: float = 0.0):
+        self.error = np.zeros(1)
+        self._J = np.zeros((1, 6))
+        self.desired = float(desired)
+        self.set_plane(plane)
+
+    def set_plane(self, plane: Plane) -> None:
+        self.plane = plane
+        self._n = np.asarray(plane.normal, dtype=float).copy()
+        self._d = float(plane.offset)
+
+    def evaluate(self, ee: EndEffector) -> tuple[np.ndarray, np.ndarray]:
+        self.error[0] = float(self._n @ ee.position) - self._d - self.desired
+        np.dot(self._n, ee.jacobian[:3], out=self._J[0])
+        return self.error, self._J

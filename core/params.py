@@ -1,0 +1,57 @@
+"""Constraint and controller parameters: thesis Table 6.2 and Table 6.3 as defaults.
+
+Values not in the tables (marked "ours") are choices this implementation had to make.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class ConstraintParams:
+    """Table 6.2 (gains eta, safe distances)."""
+
+    # joint limits W(qdot): k (beta q_max' - q)/T >= qdot >= k (beta q_min' - q)/T, see JointPositionLimits
+    joint_gain: float = 0.1  # k
+    joint_range: float = 0.98  # beta
+    # walls and table W(pi_1..3) (eq. 4.8)
+    env_eta: float = 5.0
+    env_safe: float = 0.05
+    # squared target region W(pi_4..7)
+    square_eta: float = 1.0
+    square_safe: float = 0.0
+    # object cylinders W(c_j) (eqs. 4.9-4.10): radius derived from the object size (R = l sqrt(2)/2)
+    object_eta_line: float = 5.0
+    object_eta_plane: float = 5.0
+    object_cut_height: float = 0.15  # d_pi,safe: height of the cut plane above the table top (our reading)
+    # robot z-axis cylinder W(l_z) (eq. 4.11)
+    axis_eta: float = 5.0
+    axis_radius: float = 0.15
+    # object centre line W(l_object) (eq. 4.12): gain pulling back onto the line (ours)
+    line_gain: float = 10.0
+    # end-effector approach-axis line-cone W(l_z,cone)
+    cone_eta: float = 50.0
+    cone_angle: float = 0.1
+    # circular target region point-cone W(l_cone^point) (eq. 4.23); r = r_d comes from the scene
+    point_cone_eta: float = 50.0
+    # extra room (m) given to the region of interest at the start height so the start is strictly inside (ours)
+    region_margin: float = 1e-3
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Table 6.3: gain, damping, stop criteria and sampling time, per control objective."""
+
+    period: float = 0.005  # sampling time T (5 ms)
+    gain: float = 100.0  # eta
+    damping: float = 0.001  # lambda
+    error_norm: float = 0.009  # desired task error norm (converged at or below)
+    pose_stability: float = 1e-6  # stability threshold, pose control
+    plane_stability: float = 1e-4  # stability threshold, distance to plane control
+    stability_count: int = 100  # maximal stability counter
+    max_steps: int = 12_000  # time limit per action: 60 s of 5 ms steps (ours)
+    solver: str = "osqp"  # "osqp" (default, the thesis's design) or "daqp"
+
+    def stability(self, objective_kind: str) -> float:
+        return self.pose_stability if objective_kind == "pose" else self.plane_stability

@@ -1,0 +1,149 @@
+"""The constrained QP of eq. (4.1)/(4.24) with a persistent, warm-started solver.
+
+    min_qdot 1/2 qdot^T H qdot + g^T qdot   s.t.  box_lo <= qdot <= box_hi,  lower <= W qdot <= upper
+
+One :class:`ControlQP` is built per action with a fixed number of rows; the sparsity pattern is
+fixed (H upper triangle and [I; W] stored dense), so each step only updates values and re-solves
+from the previous solution. OSQP is the default solver; DAQP (a dense active-set solver) can be
+chosen behind the same interface. An infeasible or failed solve is reported in
+:class:`QPResult.status`, never raised.
+
+Rows that cannot be satisfied by construction — a (numerically) zero row of W whose bounds exclude
+0, e.g. a distance gradient that vanishes while the bound asks for motion — are relaxed to contain 0
+before the solver sees them; :attr:`ControlQP.relaxed_rows` counts them per solve.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+SOLVERS = ("osqp", "daqp")
+BIG = 1e30  # both solvers treat |bound| >= 1e30 as infinite
+ZERO_ROW = 1e-12  # squared row norm below which a row is treated as zero
+ACCEPT_VIOLATION = 1e-3  # an OSQP iterate at the iteration limit is used if no bound is violated by more
+OSQP_SETTINGS = dict(
+    verbose=False, eps_abs=1e-4, eps_rel=1e-4, polishing=True, warm_starting=True, max_iter=4000,
+    adaptive_rho=True,
+)
+"""Tolerances 1e-4 plus polishing: the polished solution is exact where the active set is clear, and
+the ADMM iterate otherwise violates a row by well under 1 mm/s."""
+
+
+@dataclass
+class QPResult:
+    x: np.ndarray
+    status: str  # "solved" | "infeasible" | "solver_error"
+    message: str = ""
+    iterations: int = 0
+
+
+class ControlQP:
+    """Persistent QP over n = 6 joint velocities with ``n_rows`` general rows.
+
+    Fill :attr:`H`, :attr:`g`, :attr:`box_lo`, :attr:`box_hi`, :attr:`W`, :attr:`lower`,
+    :attr:`upper` in place, then call :meth:`solve`.
+    """
+
+    def __init__(self, n_rows: int, n: int = 6, solver: str = "osqp"):
+        if solver not in SOLVERS:
+            raise ValueError(f"unknown QP solver {solver!r}; choose one of {', '.join(SOLVERS)}")
+        self.n, self.m, self.solver = n, n_rows, solver
+        self.H = np.zeros((n, n))
+        self.g = np.zeros(n)
+        self._Aall = np.zeros((n + n_rows, n))  # C order; rows [I; W]
+        self._Aall[:n] = np.eye(n)
+        self.W = self._Aall[n:]
+        self._l = np.zeros(n + n_rows)
+        self._u = np.zeros(n + n_rows)
+        self.box_lo, self.box_hi = self._l[:n], self._u[:n]
+        self.lower, self.upper = self._l[n:], self._u[n:]
+        self.relaxed_rows = 0
+        cols = np.concatenate([np.full(j + 1, j) for j in range(n)])
+        rows = np.concatenate([np.arange(j + 1) for j in range(n)])
+        self._triu = (rows, cols)  # CSC order of the upper triangle of H
+        self._osqp = None
+        self._x = np.zeros(n)
+
+    # ---- assembly ------------------------------------------------------------------------------
+    def _sanitise(self) -> None:
+        lo, hi = self._l, self._u
+        np.maximum(hi[: self.n], lo[: self.n], out=hi[: self.n])  # box: velocity limits win over a joint limit
+        if self.m:
+            norms = np.einsum("ij,ij->i", self.W, self.W)
+            zero = norms < ZERO_ROW
+            if zero.any():
+                self.relaxed_rows = int(np.count_nonzero(zero & ((self.lower > 0) | (self.upper < 0))))
+                self.lower[zero] = np.minimum(self.lower[zero], 0.0)
+                self.upper[zero] = np.maximum(self.upper[zero], 0.0)
+            else:
+                self.relaxed_rows = 0
+        np.clip(lo, -BIG, BIG, out=lo)
+        np.clip(hi, -BIG, BIG, out=hi)
+
+    def solve(self) -> QPResult:
+        self._sanitise()
+        if self.solver == "osqp":
+            return self._solve_osqp()
+        return self._solve_daqp()
+
+    # ---- OSQP ----------------------------------------------------------------------------------
+    def _setup_osqp(self) -> None:
+        import osqp
+
+        n, m = self.n, self.m
+        rows, cols = self._triu
+        indptr = np.concatenate([[0], np.cumsum(np.arange(1, n + 1))])
+        P = sp.csc_matrix((self.H[rows, cols], rows, indptr), shape=(n, n))
+        r = np.tile(np.arange(n + m), n)
+        A = sp.csc_matrix((self._Aall.ravel(order="F"), r, np.arange(0, n * (n + m) + 1, n + m)), shape=(n + m, n))
+        self._osqp = osqp.OSQP()
+        self._osqp.setup(P, self.g.copy(), A, self._l.copy(), self._u.copy(), **OSQP_SETTINGS)
+        # the compiled solver behind the wrapper: updating it directly skips the wrapper's copies
+        self._core = getattr(self._osqp, "_solver", None)
+        if not all(hasattr(self._core, a) for a in ("update_data_vec", "update_data_mat", "solve", "info", "solution")):
+            self._core = None
+
+    def _solve_osqp(self) -> QPResult:
+        if self._osqp is None:
+            self._setup_osqp()
+        else:
+            rows, cols = self._triu
+            Px, Ax = self.H[rows, cols], self._Aall.ravel(order="F")
+            if self._core is not None:
+                self._core.update_data_vec(q=self.g, l=self._l, u=self._u)
+                self._core.update_data_mat(P_x=Px, P_i=None, A_x=Ax, A_i=None)
+            else:
+                self._osqp.update(Px=Px, q=self.g, Ax=Ax, l=self._l, u=self._u)
+        if self._core is not None:
+            self._core.solve()
+            info, x = self._core.info, self._core.solution.x
+        else:
+            res = self._osqp.solve(raise_error=False)
+            info, x = res.info, res.x
+        status = int(info.status_val)
+        if status in (1, 2) or (status == 7 and self.violation(x) <= ACCEPT_VIOLATION):
+            self._x[:] = x
+            note = {1: "", 2: "solved inaccurately", 7: "iteration limit, feasible within tolerance"}[status]
+            return QPResult(self._x.copy(), "solved", note, int(info.iter))
+        kind = "infeasible" if status in (3, 4) else "solver_error"
+        return QPResult(np.zeros(self.n), kind, f"OSQP: {info.status}", int(info.iter))
+
+    def violation(self, x: np.ndarray) -> float:
+        """Largest bound violation of ``x`` (0 when feasible)."""
+        ax = self._Aall @ x
+        return float(max(0.0, np.max(ax - self._u), np.max(self._l - ax)))
+
+    # ---- DAQP ----------------------------------------------------------------------------------
+    def _solve_daqp(self) -> QPResult:
+        import daqp
+
+        sense = np.where(self._l == self._u, 5, 0).astype(np.int32)
+        x, _, flag, info = daqp.solve(self.H, self.g, self.W, self._u, self._l, sense)
+        if flag >= 1:
+            self._x[:] = x
+            return QPResult(np.asarray(x), "solved", "", int(info.get("iterations", 0)))
+        kind = "infeasible" if flag == -1 else "solver_error"
+        return QPResult(np.zeros(self.n), kind, f"DAQP exit flag {flag}", int(info.get("iterations", 0)))
