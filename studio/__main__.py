@@ -1,0 +1,92 @@
+"""``python -m studio`` / ``taskrelax-studio``: plan and watch tasks in the browser.
+
+    python -m studio [--scene assistive] [--regions square|circle] [--host 127.0.0.1] [--port 8080] [--speed 1]
+
+Binds the loopback interface by default; binding elsewhere makes the studio reachable from other
+machines, so it warns. Ctrl-C stops it cleanly.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+import threading
+import time
+
+from studio.panels import SPEEDS
+
+log = logging.getLogger("studio")
+
+LOOPBACK = ("127.0.0.1", "localhost", "::1")
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m studio", description="taskrelax studio: plan and watch LTL pick-and-place tasks")
+    p.add_argument("--scene", default="assistive", help="scene name in scenes/ or a path to a .toml file (default: assistive)")
+    p.add_argument("--regions", choices=("square", "circle"), default=None, help="region shape (default: the scene file's)")
+    p.add_argument("--host", default="127.0.0.1", help="interface to bind (default: 127.0.0.1, this machine only)")
+    p.add_argument("--port", type=int, default=8080, help="HTTP/websocket port (default: 8080)")
+    p.add_argument("--speed", type=float, default=1.0, help=f"initial simulation speed, one of {', '.join(f'{s:g}' for s in SPEEDS)}")
+    args = p.parse_args(argv)
+    if not 0 < args.port < 65536:
+        p.error(f"--port must be between 1 and 65535, got {args.port}")
+    if args.speed not in SPEEDS:
+        p.error(f"--speed must be one of {', '.join(f'{s:g}' for s in SPEEDS)}, got {args.speed:g}")
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s: %(message)s")
+    from core.scene import SceneError, load_scene
+
+    try:
+        scene = load_scene(args.scene, regions=args.regions)
+    except SceneError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    if args.host not in LOOPBACK:
+        log.warning("binding %s: anyone who can reach this machine on port %d can control the studio", args.host, args.port)
+
+    import viser
+
+    from studio.app import Studio
+
+    t0 = time.perf_counter()
+    try:
+        server = viser.ViserServer(host=args.host, port=args.port, label="taskrelax studio", verbose=False)
+    except OSError as e:
+        print(f"error: cannot listen on {args.host}:{args.port}: {e.strerror or e}; try another --port", file=sys.stderr)
+        return 2
+    try:
+        studio = Studio(server, scene, speed=args.speed)
+    except Exception as e:
+        log.exception("the studio could not start")
+        server.stop()
+        print(f"error: the studio could not start: {e}", file=sys.stderr)
+        return 1
+    shown = "localhost" if args.host in LOOPBACK else args.host
+    log.info("studio ready in %.1f s: open http://%s:%d  (scene %s, %s regions)", time.perf_counter() - t0, shown,
+             args.port, scene.name, scene.region_shape)
+
+    stop = threading.Event()
+
+    def on_signal(signum, _frame):
+        log.info("stopping (signal %d)", signum)
+        stop.set()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    try:
+        studio.serve(stop)
+    finally:
+        studio.close()
+        server.stop()
+        log.info("stopped")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,668 @@
+"""The studio application: callbacks that change state, and one loop that streams it to browsers.
+
+Like viser's examples: :func:`studio.__main__.main` builds a :class:`Studio` (scene, robot, panels),
+then :meth:`Studio.serve` runs the stream loop, which at :data:`FPS` frames per second pushes the
+robot and object poses, the region of interest, the trail and the plots to every client inside
+``server.atomic()``. Planning runs in :class:`studio.planning.PlanningJob`, MuJoCo in
+:class:`studio.execution.LiveRun`; GUI callbacks only validate, change state and start or stop
+those. No browser input can raise out of a callback: every one goes through :meth:`Studio._guard`,
+which reports the problem in the page.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import threading
+import time
+from typing import Callable
+
+import numpy as np
+import viser
+
+from core.ltl import Automaton, TaskError
+from core.robot import Jaco
+from core.scene import Scene
+from studio import fragments
+from studio.automaton_view import automaton_svg, graph_from_automaton
+from studio.execution import LiveRun, Snapshot, StepReport
+from studio.panels import DISTANCE_SERIES, PLOT_WINDOW, SPEEDS, build_panels
+from studio.planning import PlanningJob, PlanningOutcome
+from studio.primitives import PrimitiveView
+from studio.robot_view import RobotView
+from studio.run_state import Event, Phase, Refused, RunStateMachine
+from studio.scene_view import add_gizmos, add_region, add_static_scene, region_top
+from studio.sim_runner import ExecutionUnavailable, make_runner
+from studio.tasks import preset_by_title
+
+log = logging.getLogger("studio")
+
+FPS = 40.0
+"""Stream loop rate (frames per second pushed to the browsers)."""
+PLOT_HZ = 8.0
+TRAIL_MIN_STEP = 0.004
+"""Metres the end-effector must move before a new trail point is recorded."""
+TRAIL_MAX_POINTS = 4000
+MAX_FORMULA_CHARS = 2000
+
+
+def placement_of(scene: Scene, positions: dict[str, np.ndarray], centres: dict[str, np.ndarray]) -> dict[str, str | None]:
+    """Which location each object rests in (by its xy inside a region's square or disc), else None."""
+    out: dict[str, str | None] = {}
+    for name, p in positions.items():
+        out[name] = None
+        for loc, c in centres.items():
+            d = np.asarray(p[:2]) - np.asarray(c[:2])
+            inside = (
+                max(abs(d[0]), abs(d[1])) <= scene.square_side / 2
+                if scene.region_shape == "square"
+                else float(np.hypot(*d)) <= scene.circle_radius
+            )
+            if inside:
+                out[name] = loc
+                break
+    return out
+
+
+class Studio:
+    """One world, one run, shared by every connected browser tab."""
+
+    def __init__(self, server: viser.ViserServer, scene: Scene, speed: float = 1.0,
+                 runner_factory: Callable = make_runner):
+        if not scene.has_geometry:
+            raise ValueError(f"scene {scene.name!r} has no geometry ([robot], [table], location centres): the studio needs them")
+        self.server = server
+        self.scene = scene
+        self.runner_factory = runner_factory
+        self.robot = Jaco.from_scene(scene)
+        self.machine = RunStateMachine()
+        self.planning = PlanningJob(self._planning_done, self._planning_progress)
+        self.live: LiveRun | None = None
+        self.outcome: PlanningOutcome | None = None
+        self.plan = None
+        self.automata: dict[bool, Automaton] = {}
+        self._lock = threading.RLock()
+        self._stop = threading.Event()
+        self.frames_sent = 0
+        self.last_report: StepReport | None = None
+
+        self.region_centres = {loc.name: np.array(loc.center, dtype=float) for loc in scene.locations}
+        self.object_positions = {
+            o.name: np.array([*scene.location(o.initial).center[:2], scene.table_top + o.size / 2]) for o in scene.objects
+        }
+        self.start_positions = {k: v.copy() for k, v in self.object_positions.items()}
+        self._dragging: set[str] = set()
+
+        api = server.scene
+        self.handles = add_static_scene(api, scene)
+        add_gizmos(api, scene, self.handles)
+        self.robot_view = RobotView(api, self.robot)
+        self.primitives = PrimitiveView(api)
+        self.trunk_handle = None
+        self._roi_key = None
+        self.trail: list[np.ndarray] = []
+        self.trail_handle = None
+        self._trail_sent = 0
+        self.samples: dict[str, list[float]] = {}
+        self._last_plot = 0.0
+        self._last_action: int | None = -1
+        self._last_q: np.ndarray | None = None
+        self._view_dirty = True
+        self.speed = float(speed)
+
+        server.initial_camera.position = (1.55, -1.05, 1.15)
+        server.initial_camera.look_at = (0.15, 0.0, 0.05)
+        self.ui = build_panels(server, scene, speed if speed in SPEEDS else 1.0)
+        self._wire()
+        self._set_buttons()
+
+    # ---- callbacks ------------------------------------------------------------------------------
+    def _guard(self, fn: Callable) -> Callable:
+        """Wrap a callback: a refusal or any error is shown in the page, never raised."""
+
+        @functools.wraps(fn)
+        def wrapper(*args, **kwargs):
+            try:
+                with self._lock:
+                    return fn(*args, **kwargs)
+            except Refused as e:
+                self._say_run("warn", str(e))
+            except Exception as e:  # pragma: no cover - defensive: report, log, carry on
+                log.exception("callback %s failed", fn.__name__)
+                self._say_run("error", f"internal error in {fn.__name__}: {type(e).__name__}: {e}")
+            finally:
+                self._set_buttons()
+
+        return wrapper
+
+    def _wire(self) -> None:
+        ui = self.ui
+        g = self._guard
+        self.commands: dict[str, Callable[[], None]] = {
+            "plan": g(self.press_plan),
+            "replan": g(functools.partial(self.press_plan, from_current=True)),
+            "cancel": g(self.press_cancel),
+            "run": g(self.press_run),
+            "pause": g(self.press_pause),
+            "step": g(self.press_step),
+            "reset": g(self.press_reset),
+        }
+        """Every button press, guarded: what the page and the tests call."""
+        for name, button in [("plan", ui.plan), ("replan", ui.replan), ("cancel", ui.cancel), ("run", ui.run),
+                             ("pause", ui.pause), ("step", ui.step), ("reset", ui.reset)]:
+            button.on_click(lambda _, name=name: self.commands[name]())
+        ui.preset.on_update(g(lambda _: self.choose_preset(ui.preset.value)))
+        ui.speed.on_update(g(lambda _: self.set_speed(ui.speed.value)))
+        ui.regions.on_update(g(lambda _: self.set_region_shape(ui.regions.value)))
+        ui.show_pruned.on_update(g(lambda _: self._draw_automaton()))
+        ui.drag_mode.on_update(g(lambda _: self._show_gizmos(ui.drag_mode.value)))
+        ui.show_trail.on_update(g(lambda _: self._mark_dirty()))
+        ui.show_trunk.on_update(g(lambda _: self._mark_dirty()))
+        for cb in ui.primitives.values():
+            cb.on_update(g(lambda _: self._mark_dirty()))
+        for name, gizmo in self.handles.object_gizmos.items():
+            gizmo.on_update(g(functools.partial(self.drag_object, name)))
+        for name, gizmo in self.handles.region_gizmos.items():
+            gizmo.on_update(g(functools.partial(self.drag_region, name)))
+
+    def _mark_dirty(self) -> None:
+        self._view_dirty = True
+        self._roi_key = object()  # force the trunk to be redrawn
+
+    def choose_preset(self, title: str) -> None:
+        preset = preset_by_title(title)
+        if preset is None:
+            self.ui.sentence.content = "*Type a co-safe LTL formula over the propositions below.*"
+            return
+        self.ui.sentence.content = f"*{preset.sentence}*"
+        self.ui.formula.value = preset.formula
+        self.ui.task_error.content = ""
+
+    def press_plan(self, from_current: bool = False) -> None:
+        formula = self.ui.formula.value
+        if not isinstance(formula, str) or not formula.strip():
+            self.ui.task_error.content = fragments.task_error("", "the formula is empty", None, "pick a task or type a formula such as F meat.heat")
+            return
+        if len(formula) > MAX_FORMULA_CHARS:
+            self.ui.task_error.content = fragments.task_error(
+                "", f"the formula has {len(formula)} characters, more than {MAX_FORMULA_CHARS}", None, "write a shorter task"
+            )
+            return
+        placement = None
+        if from_current:
+            positions = self._current_positions()
+            placement = placement_of(self.scene, positions, self.region_centres)
+            lost = [o for o, loc in placement.items() if loc is None]
+            if lost:
+                raise Refused(f"cannot plan from here: {', '.join(lost)} {'is' if len(lost) == 1 else 'are'} not inside any region; "
+                              "drag it into one or press Reset")
+            taken: dict[str, str] = {}
+            for o, loc in placement.items():
+                if loc in taken:
+                    raise Refused(f"cannot plan from here: {taken[loc]} and {o} are both in {loc} (one object per location)")
+                taken[loc] = o
+        self.machine.fire(Event.PLAN)
+        if self.live is not None and self.live.moving:
+            self.live.pause()
+        self.ui.task_error.content = ""
+        self.ui.planning_text.content = "Planning…"
+        self.ui.progress.visible = True
+        self._planning_t0 = time.perf_counter()
+        if from_current:
+            self.start_positions = {k: v.copy() for k, v in self._current_positions().items()}
+        started = self.planning.start(self.scene, formula.strip(), prune=bool(self.ui.prune.value), placement=placement)
+        if not started:  # pragma: no cover - the state machine prevents it
+            self.machine.fire(Event.CANCEL)
+            raise Refused("planning is already running")
+
+    def press_cancel(self) -> None:
+        if self.machine.phase is not Phase.PLANNING:
+            raise Refused("no planning is running")
+        self.planning.cancel()
+        self.ui.planning_text.content = "Cancelling…"
+
+    def _planning_progress(self, explored: int) -> None:
+        self.ui.planning_text.content = f"Planning… {explored:,} product nodes explored"
+
+    def _planning_done(self, out: PlanningOutcome) -> None:
+        """From the planner thread: show the outcome and move the state machine."""
+        with self._lock:
+            self.ui.progress.visible = False
+            self.outcome = out
+            if out.task_error is not None:
+                e = out.task_error
+                self.ui.task_error.content = fragments.task_error(out.formula, e.message, e.position, e.hint)
+                self.ui.planning_text.content = ""
+                self._retire_plan()
+                self.machine.fire(Event.NO_PLAN)
+            elif out.failure is not None:
+                self.ui.task_error.content = fragments.notice("error", f"the planner failed: {out.failure}", "task-error")
+                self.ui.planning_text.content = ""
+                self._retire_plan()
+                self.machine.fire(Event.NO_PLAN)
+            else:
+                self._show_result(out)
+            self._set_buttons()
+
+    def _retire_plan(self) -> None:
+        self.plan = None
+        self.ui.plan_view.content = ""
+        self._close_live()
+        self._say_run("idle", "choose a task and press Plan")
+
+    def _show_result(self, out: PlanningOutcome) -> None:
+        r = out.result
+        a = r.automaton
+        self.automata = {a.pruned: a}
+        stats = r.stats or {}
+        size = f"automaton {a.num_states} states / {a.num_edges} edges"
+        if a.pruned:
+            size += f" (pruned from {a.full_states} / {a.full_edges})"
+        stat_text = (
+            f"{size}; {stats.get('explored', 0):,} product nodes explored; "
+            f"planning {stats.get('seconds', out.seconds):.3f} s (page round trip {out.seconds:.3f} s)"
+        )
+        if r.status != "plan":
+            reason = {"cancelled": "planning was cancelled", "timeout": "planning ran out of time"}.get(r.status, "no plan")
+            self.ui.planning_text.content = ""
+            self.ui.task_error.content = fragments.notice(
+                "warn", f"{reason}: {r.reason or ''}".rstrip(": ") + f" — {stat_text}", "task-error"
+            )
+            self._retire_plan()
+            self.machine.fire(Event.CANCEL if r.status == "cancelled" else Event.NO_PLAN)
+            self._draw_automaton()
+            return
+        self.plan = r.plan
+        self.ui.planning_text.content = ""
+        self._stats_text = stat_text
+        self._close_live()
+        self.machine.fire(Event.PLANNED)
+        self._restore_start_positions()
+        self._render_plan(None, 0)
+        self._draw_automaton()
+        self._say_run("ready", f"plan of {len(self.plan.actions)} actions: press Run or Step")
+
+    def _render_plan(self, current: int | None, done_upto: int) -> None:
+        if self.plan is None:
+            return
+        self.ui.plan_view.content = fragments.plan_view(self.plan.summary(), list(self.plan.actions), current, done_upto, self._stats_text)
+
+    def _draw_automaton(self) -> None:
+        if self.outcome is None or self.outcome.result is None:
+            return
+        want = bool(self.ui.show_pruned.value)
+        if want not in self.automata:
+            self.automata[want] = Automaton.from_formula(self.outcome.result.automaton.formula, prune=want)
+        a = self.automata[want]
+        planned = self.outcome.result.automaton
+        run = tuple(self.plan.dfa_run) if (self.plan is not None and a is planned) else ()
+        current = self._current_dfa_state() if a is planned else None
+        title = f"{'pruned' if a.pruned else 'full'} automaton: {a.num_states} states, {a.num_edges} edges"
+        if a is not planned:
+            title += " (not the one planned on)"
+        svg = automaton_svg(graph_from_automaton(a), current=current, run=run, title=title)
+        self.ui.automaton.content = f'<div data-studio="automaton">{svg}</div>'
+
+    def _current_dfa_state(self) -> int | None:
+        """The automaton state after the transfers completed so far (the plan's accepting run)."""
+        if self.plan is None or not self.plan.dfa_run:
+            return None
+        run = list(self.plan.dfa_run)
+        done = self._transfers_done()
+        # dfa_run has one state per product node; a transfer changes the placement once
+        changes = [run[0]] + [b for a, b in zip(run, run[1:]) if b != a]
+        if done >= len(self.plan.transfers):
+            return run[-1]
+        return self._dfa_after_transfers(done) if hasattr(self.plan, "nodes") else changes[min(done, len(changes) - 1)]
+
+    def _dfa_after_transfers(self, done: int) -> int | None:
+        nodes = list(self.plan.nodes)
+        run = list(self.plan.dfa_run)
+        placements = []
+        for n in nodes:
+            p = getattr(n, "placement", None)
+            if p is None and isinstance(n, (tuple, list)) and len(n) >= 4:
+                p = n[3]
+            placements.append(p)
+        seen, last = 0, placements[0] if placements else None
+        for i, p in enumerate(placements):
+            if p != last:
+                seen += 1
+                last = p
+            if seen > done:
+                return run[i - 1] if i > 0 else run[0]
+        return run[-1]
+
+    def _transfers_done(self) -> int:
+        if self.plan is None:
+            return 0
+        idx = self._action_index()
+        if idx is None:
+            return len(self.plan.transfers) if self.machine.phase is Phase.SUCCEEDED else 0
+        return sum(1 for a in self.plan.actions[:idx] if a.kind.value == "place")
+
+    def _action_index(self) -> int | None:
+        if self.live is None:
+            return None
+        return self.live.snapshot().action_index
+
+    # ---- execution -------------------------------------------------------------------------------
+    def _ensure_live(self) -> LiveRun:
+        if self.live is None:
+            if self.plan is None:
+                raise Refused("there is no plan to run: choose a task and press Plan")
+            try:
+                runner = self.runner_factory(self.scene, self.plan, self.start_positions, self.region_centres)
+            except ExecutionUnavailable as e:
+                raise Refused(f"cannot execute: {e}") from None
+            self.live = LiveRun(runner, self._run_report, speed=self.speed)
+            self.trail.clear()
+            self._trail_sent = -1
+            self.samples.clear()
+        return self.live
+
+    def press_run(self) -> None:
+        if not self.machine.allows(Event.RUN):
+            self.machine.fire(Event.RUN)  # raises Refused with the reason
+        live = self._ensure_live()
+        self.machine.fire(Event.RUN)
+        live.run()
+        self._say_run("running", f"at {self.speed:g}× real time")
+
+    def press_step(self) -> None:
+        if not self.machine.allows(Event.STEP):
+            self.machine.fire(Event.STEP)
+        live = self._ensure_live()
+        self.machine.fire(Event.STEP)
+        live.step_action()
+        self._say_run("stepping", "one action")
+
+    def press_pause(self) -> None:
+        self.machine.fire(Event.PAUSE)
+        if self.live is not None:
+            self.live.pause()
+        self._say_run("paused", f"at t = {self.live.sim_time if self.live else 0:.2f} s")
+
+    def press_reset(self) -> None:
+        self.machine.fire(Event.RESET)
+        self._close_live()
+        self._restore_start_positions()
+        self.trail.clear()
+        self._trail_sent = -1
+        self.samples.clear()
+        self._render_plan(None, 0)
+        self._draw_automaton()
+        if self.machine.phase is Phase.READY:
+            self._say_run("ready", "back at the start: press Run or Step")
+
+    def set_speed(self, label: str) -> None:
+        try:
+            speed = float(str(label).rstrip("×"))
+        except ValueError:
+            raise Refused(f"unknown speed {label!r}; choose one of {', '.join(f'{s:g}×' for s in SPEEDS)}") from None
+        if speed not in SPEEDS:
+            raise Refused(f"speed must be one of {', '.join(f'{s:g}×' for s in SPEEDS)}")
+        self.speed = speed
+        if self.live is not None:
+            self.live.set_speed(speed)
+
+    def set_region_shape(self, shape: str) -> None:
+        if shape == self.scene.region_shape:
+            return
+        if self.machine.phase is Phase.PLANNING:
+            self.ui.regions.value = self.scene.region_shape
+            raise Refused("wait for planning to finish before switching region shapes")
+        self.scene = self.scene.with_regions(shape)
+        self._close_live()
+        for name, handle in self.handles.regions.items():
+            handle.remove()
+            self.handles.regions[name] = add_region(self.server.scene, self.scene, name, self.region_centres[name])
+        self._restore_start_positions()
+        if self.machine.phase not in (Phase.IDLE, Phase.READY):
+            self.machine.fire(Event.RESET)
+        if self.machine.phase is Phase.READY:
+            self._render_plan(None, 0)
+            self._say_run("ready", f"{shape} regions: press Run or Step")
+        self._mark_dirty()
+
+    def _run_report(self, report: StepReport) -> None:
+        """From the simulation thread: an action finished, the run ended or failed."""
+        with self._lock:
+            self.last_report = report
+            if report.status == "action_done":
+                self.machine.fire(Event.ACTION_DONE)
+                if self.machine.phase is Phase.PAUSED:
+                    self._say_run("paused", f"action {report.action_index + 1 if report.action_index is not None else ''} done: "
+                                  "press Step for the next or Run")
+            elif report.status == "done":
+                self.machine.fire(Event.DONE)
+                t = self.live.sim_time if self.live else 0.0
+                self._say_run("succeeded", f"the task is done: {len(self.plan.actions)} actions in {t:.1f} simulated seconds",
+                              report.message)
+            elif report.status == "failed":
+                self.machine.fire(Event.FAIL)
+                self._say_run("failed", report.message or "the run failed",
+                              "press Reset to start again, or Plan again from the current state")
+            self._set_buttons()
+
+    def _close_live(self) -> None:
+        if self.live is not None:
+            live, self.live = self.live, None
+            live.close()
+
+    def _restore_start_positions(self) -> None:
+        self.object_positions = {k: v.copy() for k, v in self.start_positions.items()}
+
+    def _current_positions(self) -> dict[str, np.ndarray]:
+        if self.live is not None:
+            return {k: np.asarray(v[0], dtype=float).copy() for k, v in self.live.snapshot().objects.items()}
+        return {k: v.copy() for k, v in self.object_positions.items()}
+
+    # ---- dragging -------------------------------------------------------------------------------
+    def _show_gizmos(self, visible: bool) -> None:
+        for name, g in self.handles.object_gizmos.items():
+            if visible:
+                p = self._current_positions()[name]
+                g.position = (p[0], p[1], p[2])
+            g.visible = visible
+        for g in self.handles.region_gizmos.values():
+            g.visible = visible
+
+    def drag_object(self, name: str, event) -> None:
+        """A transform handle moved object ``name``: the world follows at once (clamped to the table)."""
+        p = np.asarray(event.target.position, dtype=float)
+        table = self.scene.table
+        lo, hi = table.center[:2] - table.size[:2] / 2, table.center[:2] + table.size[:2] / 2
+        xy = np.clip(p[:2], lo, hi)
+        z = self.scene.table_top + self.scene.object_size / 2
+        pos = np.array([xy[0], xy[1], max(float(p[2]), z)])
+        phase = getattr(event, "phase", "update")
+        self._dragging.add(name) if phase != "end" else self._dragging.discard(name)
+        if self.live is not None:
+            self.live.move_object(name, pos)
+        else:
+            self.object_positions[name] = pos
+            if self.machine.phase in (Phase.IDLE, Phase.READY):
+                self.start_positions[name] = pos.copy()
+        self.handles.objects[name].position = tuple(pos)
+
+    def drag_region(self, name: str, event) -> None:
+        """A transform handle moved region ``name``: the controller and the simulation follow at once."""
+        p = np.asarray(event.target.position, dtype=float)
+        table = self.scene.table
+        half = self.scene.region_size / (2 if self.scene.region_shape == "square" else 1)
+        lo = table.center[:2] - table.size[:2] / 2 + half
+        hi = table.center[:2] + table.size[:2] / 2 - half
+        xy = np.clip(p[:2], lo, hi)
+        centre = np.array([xy[0], xy[1], self.scene.table_top])
+        self.region_centres[name] = centre
+        self.handles.regions[name].position = (xy[0], xy[1], region_top(self.scene))
+        if self.live is not None:
+            self.live.move_region(name, centre)
+        self._roi_key = object()
+
+    # ---- the page ---------------------------------------------------------------------------------
+    def _say_run(self, kind: str, text: str, detail: str = "") -> None:
+        phase = kind if kind in fragments.PHASE_COLOURS else self.machine.phase.value
+        if kind in ("warn", "error"):
+            self.ui.run_status.content = fragments.run_status(self.machine.phase.value, text, detail)
+            try:
+                self.server.add_notification("Studio", text, auto_close_seconds=6.0, color="yellow" if kind == "warn" else "red")
+            except Exception:  # pragma: no cover - notifications are a nicety
+                pass
+            return
+        self.ui.run_status.content = fragments.run_status(phase, text, detail)
+
+    def _set_buttons(self) -> None:
+        ui, m = self.ui, self.machine
+        planning = m.phase is Phase.PLANNING
+        ui.plan.disabled = planning
+        ui.replan.disabled = planning or self.plan is None
+        ui.cancel.visible = planning
+        ui.run.disabled = not m.allows(Event.RUN)
+        ui.step.disabled = not m.allows(Event.STEP)
+        ui.pause.disabled = not m.allows(Event.PAUSE)
+        ui.reset.disabled = not m.allows(Event.RESET) or m.phase is Phase.IDLE
+
+    # ---- the stream loop ----------------------------------------------------------------------------
+    def static_snapshot(self) -> Snapshot:
+        q = self.robot.home if self.robot.home is not None else np.zeros(6)
+        return Snapshot(
+            time=0.0,
+            q=q,
+            objects={k: (v, np.array([1.0, 0.0, 0.0, 0.0])) for k, v in self.object_positions.items()},
+            ee=self.robot.forward(q).position.copy(),
+        )
+
+    def tick(self) -> None:
+        """Push the current state to every browser (one frame)."""
+        with self._lock:
+            live = self.live
+        snap = live.snapshot() if live is not None else self.static_snapshot()
+        with self.server.atomic():
+            if snap.links is not None:
+                self.robot_view.set_links(snap.links, snap.q)
+                self._last_q = None
+            elif self._last_q is None or not np.array_equal(self._last_q, snap.q):
+                self.robot_view.update(snap.q)
+                self._last_q = np.array(snap.q, copy=True)
+            for name, (pos, wxyz) in snap.objects.items():
+                box = self.handles.objects.get(name)
+                if box is None:
+                    continue
+                if not np.allclose(box.position, pos, atol=1e-5) or not np.allclose(box.wxyz, wxyz, atol=1e-5):
+                    box.position = tuple(float(v) for v in pos)
+                    box.wxyz = tuple(float(v) for v in wxyz)
+            self._update_trail(snap, live is not None)
+            self._update_trunk(snap)
+            self.primitives.update(snap, {k: bool(cb.value) for k, cb in self.ui.primitives.items()})
+            if snap.action_index != self._last_action:
+                self._last_action = snap.action_index
+                if self.plan is not None and live is not None:
+                    done = len(self.plan.actions) if self.machine.phase is Phase.SUCCEEDED else (snap.action_index or 0)
+                    current = None if self.machine.phase is Phase.SUCCEEDED else snap.action_index
+                    self._render_plan(current, done)
+                    self._draw_automaton()
+            self._update_plots(snap, live is not None)
+        self.frames_sent += 1
+
+    def _update_trail(self, snap: Snapshot, live: bool) -> None:
+        if live and (not self.trail or np.linalg.norm(self.trail[-1] - snap.ee) > TRAIL_MIN_STEP):
+            self.trail.append(np.asarray(snap.ee, dtype=float).copy())
+            del self.trail[:-TRAIL_MAX_POINTS]
+        show = bool(self.ui.show_trail.value) and len(self.trail) >= 2
+        if not show:
+            if self.trail_handle is not None:
+                self.trail_handle.remove()
+                self.trail_handle = None
+            self._trail_sent = -1
+            return
+        if len(self.trail) == self._trail_sent:
+            return
+        pts = np.asarray(self.trail, dtype=np.float32)
+        segs = np.stack([pts[:-1], pts[1:]], axis=1)
+        if self.trail_handle is None:
+            self.trail_handle = self.server.scene.add_line_segments("/trail", segs, (255, 0, 160), thickness=3.0, thickness_units="screen")
+        else:
+            self.trail_handle.points = segs
+            self.trail_handle.colors = np.full(segs.shape, (255, 0, 160), dtype=np.uint8)
+        self._trail_sent = len(self.trail)
+
+    def _update_trunk(self, snap: Snapshot) -> None:
+        roi = snap.region_of_interest if self.ui.show_trunk.value else None
+        key = (id(roi), snap.roi_key) if roi is not None else None
+        if key == self._roi_key:
+            return
+        self._roi_key = key
+        if self.trunk_handle is not None:
+            self.trunk_handle.remove()
+            self.trunk_handle = None
+        if roi is None:
+            return
+        verts, faces = roi.mesh()
+        self.trunk_handle = self.server.scene.add_mesh_simple(
+            "/region_of_interest", np.asarray(verts, dtype=np.float32), np.asarray(faces, dtype=np.uint32),
+            color=(40, 150, 255), opacity=0.28, side="double", cast_shadow=False, receive_shadow=False,
+        )
+
+    def _update_plots(self, snap: Snapshot, live: bool) -> None:
+        now = time.perf_counter()
+        if not live or now - self._last_plot < 1.0 / PLOT_HZ:
+            return
+        self._last_plot = now
+        s = self.samples
+        families = family_minima(snap.distances)
+        row = {"t": snap.time, **{name: families.get(name, np.nan) for name, _ in DISTANCE_SERIES}}
+        row["angle"] = np.degrees(snap.line_cone_angle) if snap.line_cone_angle is not None else np.nan
+        row["limit"] = np.degrees(snap.line_cone_limit) if snap.line_cone_limit is not None else np.nan
+        row["error"] = snap.task_error if snap.task_error is not None else np.nan
+        if s.get("t") and s["t"][-1] == row["t"]:
+            return
+        for k, v in row.items():
+            s.setdefault(k, []).append(float(v))
+            del s[k][:-PLOT_WINDOW]
+        t = np.asarray(s["t"])
+        self.ui.distances_plot.data = (t, *[np.asarray(s[name]) for name, _ in DISTANCE_SERIES])
+        self.ui.cone_plot.data = (t, np.asarray(s["angle"]), np.asarray(s["limit"]))
+        self.ui.error_plot.data = (t, np.asarray(s["error"]))
+
+    def serve(self, stop: threading.Event | None = None) -> None:
+        """The stream loop: one :meth:`tick` every 1/FPS seconds until ``stop`` is set."""
+        stop = stop or self._stop
+        period = 1.0 / FPS
+        nxt = time.perf_counter()
+        while not stop.is_set():
+            try:
+                self.tick()
+            except Exception:  # pragma: no cover - keep streaming whatever happens
+                log.exception("frame failed")
+                time.sleep(0.2)
+            nxt += period
+            delay = nxt - time.perf_counter()
+            if delay > 0:
+                stop.wait(delay)
+            else:
+                nxt = time.perf_counter()
+
+    def close(self) -> None:
+        self._stop.set()
+        self.planning.cancel()
+        self._close_live()
+
+
+def family_minima(distances: dict[str, float]) -> dict[str, float]:
+    """Minimum signed distance per plotted family, from constraint names (Table 6.2)."""
+    out: dict[str, float] = {}
+    for name, d in distances.items():
+        n = name.lower()
+        fam = (
+            "planes" if ("plane" in n or "wall" in n or "table" in n)
+            else "z-cylinder" if ("z_axis" in n or "z-axis" in n or "zaxis" in n)
+            else "centre line" if ("line" in n and "cone" not in n)
+            else "region" if ("cone" in n or "pyramid" in n or "trunk" in n or "region" in n)
+            else "objects" if ("cylinder" in n or "object" in n)
+            else None
+        )
+        if fam is not None:
+            out[fam] = min(out.get(fam, np.inf), float(d))
+    return out

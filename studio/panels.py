@@ -1,0 +1,152 @@
+"""The GUI of the studio: every panel element, created once and shared by every browser tab.
+
+Only layout lives here; :mod:`studio.app` attaches the callbacks and changes the values. A main
+panel docked on the right holds the Task, Run and View tabs; a panel on the left holds the
+automaton drawing and the live plots.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+
+from core.scene import Scene
+from studio import fragments
+from studio.tasks import CUSTOM, THESIS_TASKS
+
+SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0)
+PLOT_WINDOW = 600
+"""Samples kept in each live plot."""
+
+PRIMITIVES = {
+    "planes": "walls and table planes",
+    "cylinders": "object cylinders",
+    "z_cylinder": "robot z-axis cylinder",
+    "centre_line": "object centre line",
+    "line_cone": "line-cone",
+}
+"""Constraint primitive toggles (Table 6.2), keyed by the family name the view uses."""
+
+
+@dataclass
+class Panels:
+    # task tab
+    preset: viser.GuiDropdownHandle
+    sentence: viser.GuiMarkdownHandle
+    formula: viser.GuiTextHandle
+    task_error: viser.GuiHtmlHandle
+    prune: viser.GuiCheckboxHandle
+    plan: viser.GuiButtonHandle
+    cancel: viser.GuiButtonHandle
+    progress: viser.GuiProgressBarHandle
+    planning_text: viser.GuiMarkdownHandle
+    plan_view: viser.GuiHtmlHandle
+    # run tab
+    run: viser.GuiButtonHandle
+    pause: viser.GuiButtonHandle
+    step: viser.GuiButtonHandle
+    reset: viser.GuiButtonHandle
+    speed: viser.GuiDropdownHandle
+    run_status: viser.GuiHtmlHandle
+    replan: viser.GuiButtonHandle
+    # view tab
+    regions: viser.GuiDropdownHandle
+    show_trunk: viser.GuiCheckboxHandle
+    show_trail: viser.GuiCheckboxHandle
+    drag_mode: viser.GuiCheckboxHandle
+    primitives: dict[str, viser.GuiCheckboxHandle]
+    # left panel
+    show_pruned: viser.GuiCheckboxHandle
+    automaton: viser.GuiHtmlHandle
+    distances_plot: viser.GuiUplotHandle
+    cone_plot: viser.GuiUplotHandle
+    error_plot: viser.GuiUplotHandle
+
+
+def _plot(gui: viser.GuiApi, title: str, series: list[tuple[str, str]], y_label: str) -> viser.GuiUplotHandle:
+    t = np.zeros(1)
+    return gui.add_uplot(
+        data=(t, *[np.zeros(1) for _ in series]),
+        series=({"label": "t [s]"}, *[{"label": name, "stroke": colour, "width": 1.5} for name, colour in series]),
+        title=title,
+        scales={"x": {"time": False, "auto": True}, "y": {"auto": True}},
+        axes=({"label": "simulated time [s]"}, {"label": y_label}),
+        legend={"show": True},
+        aspect=1.6,
+    )
+
+
+DISTANCE_SERIES = [
+    ("planes", "#1f77b4"),
+    ("objects", "#ff7f0e"),
+    ("z-cylinder", "#2ca02c"),
+    ("centre line", "#9467bd"),
+    ("region", "#d62728"),
+]
+"""Plotted signed distances: the minimum over each family of the current action's constraints."""
+
+
+def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panels:
+    gui = server.gui
+    gui.configure_theme(control_width="large", show_share_button=False, brand_color=(31, 111, 214))
+    gui.main_panel.dock_right()
+    gui.main_panel.set_width(400)
+    tabs = gui.add_tab_group()
+
+    by_object: dict[str, list[str]] = {}
+    for p in scene.propositions:
+        by_object.setdefault(p.split(".")[0], []).append(p)
+
+    with tabs.add_tab("Task", viser.Icon.LIST_CHECK):
+        first = THESIS_TASKS[0]
+        preset = gui.add_dropdown("Task", [t.title for t in THESIS_TASKS] + [CUSTOM], initial_value=first.title)
+        sentence = gui.add_markdown(f"*{first.sentence}*")
+        formula = gui.add_text("Formula", first.formula, multiline=True, hint="Spot LTL: F X U G R ! & | ->; propositions object.label")
+        task_error = gui.add_html("")
+        with gui.add_folder("Propositions", expand_by_default=False):
+            gui.add_html(fragments.propositions(by_object))
+        prune = gui.add_checkbox("Prune automaton", False, hint="drop edges that need an object in two places at once (thesis §7.2)")
+        plan = gui.add_button("Plan", icon=viser.Icon.ROUTE)
+        cancel = gui.add_button("Cancel", icon=viser.Icon.X, color="red", visible=False)
+        progress = gui.add_progress_bar(100.0, animated=True, visible=False)
+        planning_text = gui.add_markdown("")
+        plan_view = gui.add_html("")
+
+    with tabs.add_tab("Run", viser.Icon.PLAYER_PLAY):
+        run = gui.add_button("Run", icon=viser.Icon.PLAYER_PLAY, color="green")
+        pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
+        step = gui.add_button("Step (one action)", icon=viser.Icon.PLAYER_TRACK_NEXT)
+        reset = gui.add_button("Reset", icon=viser.Icon.REFRESH)
+        speed_dd = gui.add_dropdown(
+            "Speed", [f"{s:g}×" for s in SPEEDS], initial_value=f"{speed:g}×", hint="simulated seconds per wall-clock second"
+        )
+        run_status = gui.add_html(fragments.run_status("idle", "choose a task and press Plan"))
+        replan = gui.add_button("Plan again from the current state", icon=viser.Icon.ROUTE)
+
+    with tabs.add_tab("View", viser.Icon.EYE):
+        regions = gui.add_dropdown("Regions", ["square", "circle"], initial_value=scene.region_shape)
+        show_trunk = gui.add_checkbox("Region of interest (trunk)", True)
+        show_trail = gui.add_checkbox("End-effector trail", True)
+        drag_mode = gui.add_checkbox("Drag objects and regions", False, hint="show transform handles")
+        with gui.add_folder("Constraint primitives"):
+            prims = {k: gui.add_checkbox(label, False) for k, label in PRIMITIVES.items()}
+
+    left = gui.add_panel()
+    with left.add_tab("Automaton", viser.Icon.SITEMAP):
+        show_pruned = gui.add_checkbox("Show pruned automaton", False)
+        automaton = gui.add_html('<div data-studio="automaton" style="color:#666">Plan a task to see its automaton.</div>')
+    with left.add_tab("Plots", viser.Icon.CHART_LINE):
+        distances_plot = _plot(gui, "Signed distances (current action)", DISTANCE_SERIES, "distance [m]")
+        cone_plot = _plot(gui, "Line-cone angle", [("angle", "#d62728"), ("limit", "#7f7f7f")], "angle [deg]")
+        error_plot = _plot(gui, "Task error", [("‖e‖", "#1f77b4")], "error")
+    left.dock_left()
+    left.set_width(370)
+
+    return Panels(
+        preset, sentence, formula, task_error, prune, plan, cancel, progress, planning_text, plan_view,
+        run, pause, step, reset, speed_dd, run_status, replan,
+        regions, show_trunk, show_trail, drag_mode, prims,
+        show_pruned, automaton, distances_plot, cone_plot, error_plot,
+    )

@@ -1,0 +1,118 @@
+"""The Jaco drawn from its URDF meshes, placed by ``core.robot.Jaco.link_placements(q)``.
+
+A small loader instead of ``viser.extras.ViserUrdf`` (which needs yourdfpy): the URDF's ``<visual>``
+elements name a COLLADA mesh per link; ``core.sim.meshes`` has converted them once to ``.obj`` in a
+cache, which trimesh reads quickly. Each link is one scene frame whose pose the stream loop sets.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import trimesh
+import viser
+import viser.transforms as vtf
+
+from core.robot import Jaco
+from core.sim.meshes import converted_meshes
+
+ROBOT_COLOUR = (60, 64, 72)
+RING_COLOUR = (170, 170, 178)
+
+
+@dataclass(frozen=True)
+class LinkVisual:
+    """One ``<visual>`` of a link: the mesh file stem and its placement in the link frame."""
+
+    link: str
+    mesh: str
+    origin: np.ndarray
+
+
+def _origin(el: ET.Element | None) -> np.ndarray:
+    T = np.eye(4)
+    if el is None:
+        return T
+    xyz = [float(v) for v in el.get("xyz", "0 0 0").split()]
+    rpy = [float(v) for v in el.get("rpy", "0 0 0").split()]
+    T[:3, :3] = vtf.SO3.from_rpy_radians(*rpy).as_matrix()
+    T[:3, 3] = xyz
+    return T
+
+
+def urdf_visuals(urdf: Path) -> tuple[LinkVisual, ...]:
+    """Every mesh visual of the URDF (primitives are skipped: the Jaco has none)."""
+    root = ET.parse(urdf).getroot()
+    out = []
+    for link in root.iter("link"):
+        for vis in link.findall("visual"):
+            mesh = vis.find("geometry/mesh")
+            if mesh is None:
+                continue
+            stem = Path(mesh.get("filename", "")).stem
+            out.append(LinkVisual(link.get("name"), stem, _origin(vis.find("origin"))))
+    return tuple(out)
+
+
+@cache
+def load_mesh(stem: str) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and faces of the converted mesh ``stem`` (cached per process)."""
+    mesh = trimesh.load(converted_meshes() / f"{stem}.obj", force="mesh")
+    return np.asarray(mesh.vertices, dtype=np.float32), np.asarray(mesh.faces, dtype=np.uint32)
+
+
+def pose_of(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(wxyz, position) of a 4x4 homogeneous transform."""
+    return vtf.SO3.from_matrix(T[:3, :3]).wxyz, T[:3, 3]
+
+
+class RobotView:
+    """The robot in the viewer: one frame per link, meshes as its children."""
+
+    def __init__(self, api: viser.SceneApi, robot: Jaco, root: str = "/robot"):
+        self.robot = robot
+        self.frames: dict[str, viser.FrameHandle] = {}
+        visuals = urdf_visuals(robot.urdf_path)
+        placements = robot.link_placements(robot.home if robot.home is not None else np.zeros(6))
+        for link in dict.fromkeys(v.link for v in visuals):
+            if link not in placements:
+                continue
+            wxyz, pos = pose_of(placements[link])
+            self.frames[link] = api.add_frame(f"{root}/{link}", show_axes=False, wxyz=wxyz, position=pos)
+        for i, v in enumerate(visuals):
+            if v.link not in self.frames:
+                continue
+            verts, faces = load_mesh(v.mesh)
+            wxyz, pos = pose_of(v.origin)
+            api.add_mesh_simple(
+                f"{root}/{v.link}/mesh{i}",
+                verts,
+                faces,
+                color=RING_COLOUR if v.mesh.startswith("ring") else ROBOT_COLOUR,
+                wxyz=wxyz,
+                position=pos,
+            )
+
+    def set_links(self, links: dict[str, tuple[np.ndarray, np.ndarray]], q: np.ndarray) -> None:
+        """Place the link frames at simulated body poses (position, wxyz), fingers included; links the
+        simulation merged away are placed by forward kinematics at ``q``."""
+        kinematic = None
+        for link, frame in self.frames.items():
+            pose = links.get(link)
+            if pose is None:
+                kinematic = kinematic if kinematic is not None else self.robot.link_placements(q)
+                pose = pose_of(kinematic[link])[::-1]
+            frame.position = pose[0]
+            frame.wxyz = pose[1]
+
+    def update(self, q: np.ndarray) -> None:
+        """Move every link frame to its placement at joint angles ``q``."""
+        placements = self.robot.link_placements(q)
+        for link, frame in self.frames.items():
+            wxyz, pos = pose_of(placements[link])
+            frame.wxyz = wxyz
+            frame.position = pos

@@ -1,0 +1,111 @@
+"""The static part of the 3D view, drawn from the scene file (thesis §6.2, Fig. 6.1).
+
+Table, walls and seat as boxes; the regions as thin coloured squares or discs on the table top with
+their labels; the cuboids as boxes that the stream loop moves; a transform handle per object and per
+region (shown in *drag mode*) so that a person can move them and the scene reacts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import viser
+
+from core.scene import Scene
+
+REGION_THICKNESS = 0.002
+LABEL_HEIGHT = 0.012
+
+
+def rgb(colour: str) -> tuple[int, int, int]:
+    """``"#rrggbb"`` to an RGB tuple (the scene loader has validated the format)."""
+    return tuple(int(colour[i : i + 2], 16) for i in (1, 3, 5))  # type: ignore[return-value]
+
+
+@dataclass
+class SceneHandles:
+    """Handles the stream loop and the drag callbacks need."""
+
+    objects: dict[str, viser.BoxHandle] = field(default_factory=dict)
+    object_labels: dict[str, viser.LabelHandle] = field(default_factory=dict)
+    regions: dict[str, viser.SceneNodeHandle] = field(default_factory=dict)
+    object_gizmos: dict[str, viser.TransformControlsHandle] = field(default_factory=dict)
+    region_gizmos: dict[str, viser.TransformControlsHandle] = field(default_factory=dict)
+
+
+def region_top(scene: Scene) -> float:
+    return scene.table_top + REGION_THICKNESS / 2
+
+
+def add_static_scene(api: viser.SceneApi, scene: Scene) -> SceneHandles:
+    """Add every scene-file element under ``/world``; return the handles of the movable ones."""
+    api.set_up_direction("+z")
+    api.add_grid("/world/grid", width=3.0, height=3.0, cell_size=0.1, position=(0.2, 0.0, scene.table_top - 0.25))
+    if scene.table is not None:
+        api.add_box("/world/table", rgb(scene.table.colour), tuple(scene.table.size), position=tuple(scene.table.center))
+    for wall in scene.walls:
+        api.add_box(f"/world/walls/{wall.name}", rgb(wall.colour), tuple(wall.size), position=tuple(wall.center), opacity=0.35)
+    for part in scene.seat:
+        api.add_box(f"/world/seat/{part.name}", rgb(part.colour), tuple(part.size), position=tuple(part.center))
+
+    handles = SceneHandles()
+    for loc in scene.locations:
+        if loc.center is None:
+            continue
+        handles.regions[loc.name] = add_region(api, scene, loc.name, loc.center)
+        api.add_label(
+            f"/world/regions/{loc.name}/label",
+            loc.name if loc.name == loc.label else f"{loc.name} ({loc.label})",
+            position=(0.0, -scene.region_size / (2 if scene.region_shape == "square" else 1) - 0.005, LABEL_HEIGHT),
+            anchor="top-center",
+            font_screen_scale=0.8,
+        )
+    placement = scene.initial_placement
+    for obj in scene.objects:
+        center = scene.location(placement[obj.name]).center
+        pos = (0.0, 0.0, scene.table_top + obj.size / 2) if center is None else (center[0], center[1], scene.table_top + obj.size / 2)
+        handles.objects[obj.name] = api.add_box(
+            f"/world/objects/{obj.name}", rgb(obj.colour), (obj.size,) * 3, position=pos
+        )
+        handles.object_labels[obj.name] = api.add_label(
+            f"/world/objects/{obj.name}/label", obj.name, position=(0.0, 0.0, obj.size / 2 + 0.01), anchor="bottom-center", font_screen_scale=0.8
+        )
+    return handles
+
+
+def add_region(api: viser.SceneApi, scene: Scene, name: str, center: np.ndarray) -> viser.SceneNodeHandle:
+    """A region as a thin square (side L) or disc (radius R) on the table (§6.3.1)."""
+    colour = rgb(scene.location(name).colour)
+    pos = (float(center[0]), float(center[1]), region_top(scene))
+    if scene.region_shape == "square":
+        return api.add_box(f"/world/regions/{name}", colour, (scene.square_side, scene.square_side, REGION_THICKNESS), position=pos)
+    return api.add_cylinder(
+        f"/world/regions/{name}", radius=scene.circle_radius, height=REGION_THICKNESS, color=colour, radial_segments=48, position=pos
+    )
+
+
+def add_gizmos(api: viser.SceneApi, scene: Scene, handles: SceneHandles, visible: bool = False) -> None:
+    """Transform handles (translation in the table plane only) for every object and region."""
+    for loc in scene.locations:
+        if loc.center is None:
+            continue
+        handles.region_gizmos[loc.name] = api.add_transform_controls(
+            f"/gizmos/regions/{loc.name}",
+            scale=0.12,
+            active_axes=(True, True, False),
+            disable_rotations=True,
+            position=(float(loc.center[0]), float(loc.center[1]), region_top(scene) + 0.003),
+            visible=visible,
+            depth_test=False,
+        )
+    for name, box in handles.objects.items():
+        handles.object_gizmos[name] = api.add_transform_controls(
+            f"/gizmos/objects/{name}",
+            scale=0.1,
+            active_axes=(True, True, False),
+            disable_rotations=True,
+            position=tuple(box.position),
+            visible=visible,
+            depth_test=False,
+        )
