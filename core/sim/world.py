@@ -249,6 +249,7 @@ class _Ids:
     region_mocap: dict
     finger_geoms: tuple
     ee_site: int
+    table_geom: int
     hand_body: int
 
 
@@ -290,6 +291,7 @@ class SimWorld:
                 tuple(m.geom(f"{b}_pad").id for b in (link, tip)) for link, tip in zip(FINGER_LINKS, FINGER_TIPS)
             ),
             ee_site=m.site(EE_SITE).id,
+            table_geom=m.geom("table").id,
             hand_body=m.body(HAND_LINK).id,
         )
         self.region_centers: dict[str, np.ndarray] = {}
@@ -437,6 +439,15 @@ class SimWorld:
                 if other in pads:
                     touching[k] = True
         return touching[0], touching[1]
+
+    def on_table(self, name: str) -> bool:
+        """Whether cuboid ``name`` touches the table top."""
+        g, t = self._ids.object_geom[self._check_object(name)], self._ids.table_geom
+        for i in range(self.data.ncon):
+            c = self.data.contact[i]
+            if (c.geom1 == g and c.geom2 == t) or (c.geom1 == t and c.geom2 == g):
+                return True
+        return False
 
     def is_grasped(self, name: str) -> bool:
         """Both fingers touch cuboid ``name`` (a two-finger grasp)."""
