@@ -1,0 +1,361 @@
+"""Task formulas and their automata (thesis §3.1, §3.3.3, §7.2).
+
+A task is a co-safe LTL formula in Spot's syntax over propositions ``object.label`` ("the object is
+in a location labelled ``label``"). :func:`parse_task` checks it (syntax, size, co-safety, the
+scene's objects and labels) and raises :class:`TaskError` on bad input. :class:`Automaton` wraps
+Spot's deterministic translation (``spot.translate(f, "BA", "deterministic", "sbacc")``, the sizes of
+Table 6.1) and can prune the edges whose condition needs one object in two labels at once (§7.2).
+
+Letters are integer bit masks: bit ``i`` is proposition ``automaton.propositions[i]``.
+
+>>> a = Automaton.from_formula("F(meat.heat & salad.pers & X F meat.pers)")
+>>> (a.num_states, a.num_edges, a.initial, sorted(a.accepting))
+(3, 5, 1, [0])
+>>> a.step(a.initial, a.letter({"meat.heat", "salad.pers"}))
+2
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from typing import Iterable
+
+import spot
+from spot import buddy
+
+MAX_FORMULA_CHARS = 2000
+"""Longest accepted formula text."""
+MAX_PROPOSITIONS = 24
+"""Most distinct propositions in one formula (letters are bit masks over them)."""
+MAX_AUTOMATON_STATES = 5000
+"""Largest automaton the planner accepts."""
+
+GUARANTEE_CLASSES = {"B", "G"}
+"""Spot's Manna-Pnueli classes that are co-safe: bottom (safety and guarantee) and guarantee."""
+
+_CLASS_NAMES = {
+    "S": "a safety property",
+    "O": "an obligation property",
+    "P": "a persistence property",
+    "R": "a recurrence property",
+    "T": "a reactivity property",
+}
+
+
+class TaskError(ValueError):
+    """A task formula the planner cannot take.
+
+    ``message`` says what is wrong, ``position`` is the 0-based character offset in the formula
+    (or None) and ``hint`` says what to write instead (or None).
+    """
+
+    def __init__(self, message: str, position: int | None = None, hint: str | None = None):
+        self.message = message
+        self.position = position
+        self.hint = hint
+        super().__init__(str(self))
+
+    def __str__(self) -> str:
+        s = self.message
+        if self.position is not None:
+            s += f" (at character {self.position})"
+        if self.hint:
+            s += f"\n  hint: {self.hint}"
+        return s
+
+    def pointer(self, formula: str) -> str:
+        """The formula with a caret under ``position`` (empty string without a position)."""
+        if self.position is None:
+            return ""
+        return f"  {formula}\n  {' ' * self.position}^"
+
+
+# ---- parsing ---------------------------------------------------------------------------------
+
+_CARET = re.compile(r"^>>> (?P<text>.*)\n(?P<marks>\s*\^+)\n(?P<msg>.*)$", re.M)
+
+
+def _syntax_error(text: str, err: SyntaxError) -> TaskError:
+    """Spot's first syntax error, with its position, as a TaskError."""
+    report = str(err)
+    m = _CARET.search(report)
+    if m is None:
+        return TaskError(f"syntax error: {report.strip()}")
+    pos = len(m.group("marks")) - len(m.group("marks").lstrip()) - 4
+    msg = m.group("msg").strip()
+    if msg.startswith("syntax error, "):
+        msg = msg[len("syntax error, ") :]
+    return TaskError(
+        f"syntax error: {msg}",
+        position=max(pos, 0),
+        hint="write propositions as object.label and use F, G, X, U, R, !, &, |, -> and parentheses",
+    )
+
+
+def parse_formula(text: str) -> spot.formula:
+    """Parse ``text`` with Spot; raise TaskError on a syntax error or an over-long formula."""
+    if not isinstance(text, str):
+        raise TaskError(f"the formula must be a string, not {type(text).__name__}")
+    if len(text) > MAX_FORMULA_CHARS:
+        raise TaskError(
+            f"the formula has {len(text)} characters, more than the limit of {MAX_FORMULA_CHARS}",
+            hint="split the task into shorter tasks",
+        )
+    if not text.strip():
+        raise TaskError("the formula is empty", position=0, hint="for example: F meat.heat")
+    try:
+        return spot.formula(text)
+    except SyntaxError as e:
+        raise _syntax_error(text, e) from None
+
+
+def formula_propositions(f: spot.formula) -> tuple[str, ...]:
+    """The atomic propositions of ``f`` in order of first appearance."""
+    return tuple(str(p) for p in spot.atomic_prop_collect(f))
+
+
+def check_cosafe(f: spot.formula, text: str) -> None:
+    """Raise TaskError unless ``f`` is a guarantee (co-safe) formula (§3.1)."""
+    if f.is_syntactic_guarantee():
+        return
+    cls = spot.mp_class(f)
+    if cls in GUARANTEE_CLASSES:
+        return
+    what = _CLASS_NAMES.get(cls, f"of Manna-Pnueli class {cls}")
+    props = formula_propositions(f) or ("meat.heat",)
+    a = props[0]
+    b = props[1] if len(props) > 1 else "salad.pers"
+    raise TaskError(
+        f"the formula is not co-safe: {text.strip()!r} is {what}, a condition on the whole infinite "
+        f"future that no finite plan can ever finish (as 'G {a}' asks for {a} forever)",
+        hint=(
+            f"ask for what must eventually hold: 'F {a}' instead of 'G {a}', or a bounded form such as "
+            f"'{a} U {b}' (until) instead of 'G {a}' or '{a} W {b}'"
+        ),
+    )
+
+
+def check_propositions(f: spot.formula, text: str, objects: Iterable[str], labels: Iterable[str]) -> None:
+    """Raise TaskError unless every proposition is ``object.label`` of the scene."""
+    objects, labels = tuple(objects), tuple(labels)
+    valid = f"objects: {', '.join(objects)}; labels: {', '.join(labels)}"
+    for p in formula_propositions(f):
+        pos = _find_prop(text, p)
+        if p.count(".") != 1:
+            raise TaskError(
+                f"proposition {p!r} is not of the form object.label",
+                position=pos,
+                hint=f"write e.g. {objects[0]}.{labels[0]}; {valid}",
+            )
+        obj, lab = p.split(".")
+        if obj not in objects:
+            raise TaskError(f"proposition {p!r}: the scene has no object {obj!r}", position=pos, hint=valid)
+        if lab not in labels:
+            raise TaskError(f"proposition {p!r}: the scene has no label {lab!r}", position=pos, hint=valid)
+
+
+def _find_prop(text: str, p: str) -> int | None:
+    m = re.search(r"(?<![\w.])" + re.escape(p) + r"(?![\w.])", text)
+    if m is None:
+        i = text.find(p)
+        return i if i >= 0 else None
+    return m.start()
+
+
+def parse_task(text: str, scene=None) -> spot.formula:
+    """Parse and validate a task formula; ``scene`` (a core.scene.Scene) checks the propositions."""
+    f = parse_formula(text)
+    props = formula_propositions(f)
+    if len(props) > MAX_PROPOSITIONS:
+        raise TaskError(
+            f"the formula uses {len(props)} propositions, more than the limit of {MAX_PROPOSITIONS}",
+            hint="split the task into shorter tasks",
+        )
+    if scene is not None:
+        check_propositions(f, text, scene.object_names, scene.labels)
+    check_cosafe(f, text)
+    return f
+
+
+# ---- automaton -------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Edge:
+    """An automaton edge: ``label`` is Spot's readable condition, ``cubes`` its letters as
+    (positive mask, negative mask) pairs: a letter ``x`` satisfies the edge iff for some cube
+    ``x & pos == pos and x & neg == 0``."""
+
+    src: int
+    dst: int
+    label: str
+    cubes: tuple[tuple[int, int], ...]
+
+    def accepts(self, letter: int) -> bool:
+        return any(letter & p == p and not letter & n for p, n in self.cubes)
+
+
+def _cubes(cond, var_bit: dict[int, int]) -> tuple[tuple[int, int], ...]:
+    """The irredundant sum of products of a BDD as (pos, neg) bit masks."""
+    out = []
+    isop = spot.minato_isop(cond)
+    while True:
+        cube = isop.next()
+        if cube == buddy.bddfalse:
+            break
+        pos = neg = 0
+        while cube != buddy.bddtrue:
+            bit = 1 << var_bit[buddy.bdd_var(cube)]
+            low = buddy.bdd_low(cube)
+            if low == buddy.bddfalse:
+                pos |= bit
+                cube = buddy.bdd_high(cube)
+            else:
+                neg |= bit
+                cube = low
+        out.append((pos, neg))
+    return tuple(out)
+
+
+class Automaton:
+    """A deterministic automaton of a co-safe formula; accepting states are final (terminal).
+
+    ``states`` are 0..n-1, ``initial`` the initial state, ``accepting`` the accepting states,
+    ``edges`` the :class:`Edge` list, ``propositions`` the bit order of letters. With ``pruned``,
+    ``full_states``/``full_edges`` give the size before pruning.
+    """
+
+    def __init__(self, formula: str, aut, pruned: bool = False, full_size: tuple[int, int] | None = None):
+        self.formula = formula
+        self.spot = aut
+        self.pruned = pruned
+        self.unpruned: Automaton | None = None
+        """The automaton before pruning (None when not pruned)."""
+        d = aut.get_dict()
+        self.propositions: tuple[str, ...] = tuple(str(p) for p in aut.ap())
+        var_bit = {d.varnum(p): i for i, p in enumerate(aut.ap())}
+        self.num_states = aut.num_states()
+        self.states = tuple(range(self.num_states))
+        self.initial = aut.get_init_state_number()
+        self.accepting = frozenset(s for s in self.states if aut.state_is_accepting(s))
+        self.edges: tuple[Edge, ...] = tuple(
+            Edge(e.src, e.dst, spot.bdd_format_formula(d, e.cond), _cubes(e.cond, var_bit)) for e in aut.edges()
+        )
+        self.num_edges = len(self.edges)
+        self.full_states, self.full_edges = full_size or (self.num_states, self.num_edges)
+        self._out: list[list[Edge]] = [[] for _ in self.states]
+        for e in self.edges:
+            self._out[e.src].append(e)
+        self._bit = {p: 1 << i for i, p in enumerate(self.propositions)}
+        self._delta: dict[int, int] = {}
+        self._shift = len(self.propositions)
+
+    # ---- construction ----
+    @classmethod
+    def from_formula(cls, formula: str | spot.formula, prune: bool = False, level: str = "high") -> "Automaton":
+        """Spot's deterministic state-based Büchi automaton of ``formula`` (optionally pruned).
+
+        ``level`` is Spot's optimisation level ("high", the default of ``spot.translate``,
+        "medium" or "low").
+        """
+        f = formula if isinstance(formula, spot.formula) else parse_formula(formula)
+        aut = spot.translate(f, "BA", "deterministic", "sbacc", level)
+        if aut.num_states() > MAX_AUTOMATON_STATES:
+            raise TaskError(
+                f"the automaton has {aut.num_states()} states, more than the limit of {MAX_AUTOMATON_STATES}",
+                hint="split the task into shorter tasks",
+            )
+        if not spot.is_terminal_automaton(aut):  # pragma: no cover - Spot gives terminal automata for guarantee formulas
+            raise TaskError("the formula's automaton is not terminal: accepting states would not be final")
+        a = cls(str(f), aut)
+        return a.prune() if prune else a
+
+    def prune(self) -> "Automaton":
+        """A copy without the edges that need one object in two labels at once (§7.2).
+
+        An edge is kept iff some cube of its condition asks at most one label true per object
+        (negative literals can always be met). Unreachable states are then removed.
+        """
+        groups = _object_groups(self.propositions)
+        aut = spot.make_twa_graph(self.spot.get_dict())
+        aut.copy_ap_of(self.spot)
+        aut.new_states(self.num_states)
+        aut.set_init_state(self.initial)
+        aut.set_buchi()
+        aut.prop_state_acc(True)
+        for e in self.spot.edges():
+            edge = self.edges[self.spot.edge_number(e) - 1]
+            if any(_one_label_each(p, groups) for p, _ in edge.cubes):
+                aut.new_edge(e.src, e.dst, e.cond, e.acc)
+        aut.purge_unreachable_states()
+        pruned = Automaton(self.formula, aut, pruned=True, full_size=(self.full_states, self.full_edges))
+        pruned.unpruned = self
+        return pruned
+
+    # ---- letters and runs ----
+    def letter(self, true_props: Iterable[str]) -> int:
+        """The letter (bit mask) in which exactly ``true_props`` hold; others are ignored."""
+        m = 0
+        for p in true_props:
+            m |= self._bit.get(p, 0)
+        return m
+
+    def letter_props(self, letter: int) -> tuple[str, ...]:
+        return tuple(p for i, p in enumerate(self.propositions) if letter >> i & 1)
+
+    def step(self, state: int, letter: int | Iterable[str]) -> int | None:
+        """The successor of ``state`` on ``letter`` (a mask or proposition names), None if none."""
+        if not isinstance(letter, int):
+            letter = self.letter(letter)
+        key = state << self._shift | letter
+        try:
+            return self._delta[key]
+        except KeyError:
+            pass
+        nxt = None
+        for e in self._out[state]:
+            if e.accepts(letter):
+                nxt = e.dst
+                break
+        self._delta[key] = nxt
+        return nxt
+
+    def run(self, word: Iterable[int | Iterable[str]], start: int | None = None) -> list[int | None]:
+        """States after each letter of ``word`` from ``start`` (the initial state by default)."""
+        z = self.initial if start is None else start
+        out = []
+        for x in word:
+            z = None if z is None else self.step(z, x)
+            out.append(z)
+        return out
+
+    def out_edges(self, state: int) -> list[Edge]:
+        return list(self._out[state])
+
+    def describe(self) -> str:
+        """A readable listing: size, initial and accepting states, one line per edge."""
+        head = f"{self.num_states} states, {self.num_edges} edges"
+        if self.pruned:
+            head += f" (pruned from {self.full_states} states, {self.full_edges} edges)"
+        lines = [head, f"initial {self.initial}; accepting {', '.join(map(str, sorted(self.accepting))) or 'none'}"]
+        lines += [f"  {e.src} -> {e.dst}: {e.label}" for e in self.edges]
+        return "\n".join(lines)
+
+    def to_json(self) -> dict:
+        return {
+            "states": self.num_states,
+            "edges": self.num_edges,
+        }
+
+
+def _object_groups(props: tuple[str, ...]) -> list[int]:
+    """One mask per object: the bits of its propositions."""
+    by_obj: dict[str, int] = {}
+    for i, p in enumerate(props):
+        by_obj[p.split(".", 1)[0]] = by_obj.get(p.split(".", 1)[0], 0) | 1 << i
+    return list(by_obj.values())
+
+
+def _one_label_each(pos: int, groups: list[int]) -> bool:
+    return all((pos & g) & ((pos & g) - 1) == 0 for g in groups)

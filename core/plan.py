@@ -1,0 +1,99 @@
+"""Command line: ``python -m core.plan --scene assistive [--json] [--prune] FORMULA``.
+
+Exit status: 0 with a plan, 1 when no plan exists, 2 on invalid input (message on stderr, no
+traceback), 3 when the time budget ran out before an answer.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from core.ltl import TaskError
+from core.planner import plan_task
+from core.scene import SceneError, load_scene
+
+EXIT_PLAN, EXIT_NO_PLAN, EXIT_BAD_INPUT, EXIT_TIMEOUT = 0, 1, 2, 3
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # argparse's own errors: usage on stderr, exit 2
+        self.print_usage(sys.stderr)
+        print(f"error: {message}", file=sys.stderr)
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog="python -m core.plan",
+        description="Plan a pick-and-place task given as a co-safe LTL formula over object.label propositions.",
+        epilog="example: python -m core.plan --scene assistive 'F(meat.heat & salad.pers & X F meat.pers)'",
+    )
+    p.add_argument("formula", metavar="FORMULA", help="co-safe LTL in Spot's syntax, e.g. 'F(meat.heat & X F meat.pers)'")
+    p.add_argument("--scene", default="assistive", help="a scene name in scenes/ or a path to a scene .toml (default: assistive)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a readable summary")
+    p.add_argument("--prune", action="store_true", help="drop automaton edges that need one object in two labels at once (§7.2)")
+    p.add_argument("--time-budget", type=float, default=10.0, metavar="SECONDS", help="search time budget (default: 10)")
+    p.add_argument("--verbose", "-v", action="store_true", help="also list the automaton and the product path")
+    return p
+
+
+def _readable(result, verbose: bool) -> str:
+    aut = result.automaton
+    size = f"{aut.num_states} states, {aut.num_edges} edges"
+    if aut.pruned:
+        size += f" (pruned from {aut.full_states} states, {aut.full_edges} edges)"
+    lines = [f"formula:   {result.formula}", f"automaton: {size}"]
+    if verbose:
+        lines += ["  " + line for line in aut.describe().splitlines()[1:]]
+    stats = f"{result.stats['explored']} nodes explored in {result.stats['seconds'] * 1000:.1f} ms"
+    if result.plan is None:
+        lines.append(f"no plan: {result.reason} ({stats})")
+        return "\n".join(lines)
+    plan = result.plan
+    lines.append(f"plan:      {len(plan.transfers)} transfers, {plan.edges} product edges, {len(plan.actions)} actions ({stats})")
+    for i, line in enumerate(plan.summary().splitlines(), 1):
+        lines.append(f"  {i}. {line}")
+    if verbose:
+        lines.append("product path:")
+        for n in plan.nodes:
+            held = n.held or "-"
+            where = ", ".join(f"{o}@{loc}" for o, loc in n.placement.items())
+            lines.append(f"  {n.action.value:5s} ee={n.ee_location:6s} held={held:6s} [{where}] z={n.dfa_state}")
+        lines.append("actions:")
+        lines += [f"  {a}" for a in plan.actions]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        scene = load_scene(args.scene)
+        result = plan_task(scene, args.formula, prune=args.prune, time_budget=args.time_budget)
+    except TaskError as e:
+        print(f"error: invalid formula: {e.message}", file=sys.stderr)
+        pointer = e.pointer(args.formula)
+        if pointer:
+            print(pointer, file=sys.stderr)
+        if e.hint:
+            print(f"hint: {e.hint}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except SceneError as e:
+        print(f"error: invalid scene: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.json:
+        print(json.dumps(result.to_json(), indent=2))
+        if result.plan is None:
+            print(f"no plan: {result.reason}", file=sys.stderr)
+    else:
+        print(_readable(result, args.verbose))
+    if result.status == "plan":
+        return EXIT_PLAN
+    if result.status == "no_plan":
+        return EXIT_NO_PLAN
+    return EXIT_TIMEOUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

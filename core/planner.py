@@ -1,0 +1,282 @@
+"""The task planner (thesis §3.3-§3.5): formula -> automaton -> product search -> plan.
+
+>>> result = plan_task("assistive", "F(meat.heat & salad.pers & X F meat.pers)")
+>>> result.status, len(result.plan.transfers), result.plan.edges
+('plan', 4, 29)
+>>> print(result.plan.summary())
+move the book from pers1 to book
+move the salad from wait to pers2
+move the meat from prep to heat
+move the meat from heat to pers1
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable, NamedTuple
+
+from core.abstraction import Abstraction, Motion, Node, PlacementError
+from core.ltl import Automaton, TaskError, formula_propositions, parse_task
+from core.product import SearchResult, search
+from core.scene import INTER, Scene, load_scene
+from core.steps import TRANSFER_SEQUENCE, ExecutedAction, transfer_actions
+
+__all__ = ["plan_task", "PlanResult", "Plan", "PlanNode", "Transfer", "TaskError"]
+
+
+class PlanNode(NamedTuple):
+    """One node of the product path: abstraction node and automaton state."""
+
+    action: Motion
+    ee_location: str
+    held: str | None
+    placement: dict[str, str]
+    dfa_state: int
+
+    def to_json(self) -> dict:
+        return {
+            "action": self.action.value,
+            "ee": self.ee_location,
+            "held": self.held,
+            "placement": dict(self.placement),
+            "dfa_state": self.dfa_state,
+        }
+
+
+@dataclass(frozen=True)
+class Transfer:
+    """Moving ``object`` from location ``src`` to ``dst`` (``dst`` None: the task was done while
+    the object was still held, see :attr:`Plan.transfers`)."""
+
+    object: str
+    src: str
+    dst: str | None
+
+    def __str__(self) -> str:
+        if self.dst is None:
+            return f"pick up the {self.object} from {self.src} (the task holds while it is carried)"
+        if self.dst == self.src:
+            return f"lift the {self.object} at {self.src} and put it back"
+        return f"move the {self.object} from {self.src} to {self.dst}"
+
+    def to_json(self) -> dict:
+        return {"object": self.object, "from": self.src, "to": self.dst}
+
+
+# How far into the Fig. 3.5 sequence a transfer has got once the path reaches a node.
+_STAGE = {
+    (Motion.MOVE, "src"): 2,  # pre-move, move
+    (Motion.GRASP, "src"): 3,  # grasp
+    (Motion.HOLD, "src"): 4,  # post-grasp hold
+    (Motion.HOLD, INTER): 5,  # hold
+    (Motion.HOLD, "dst"): 6,  # relaxed hold
+    (Motion.PLACE, "dst"): 7,  # place
+    (Motion.MOVE, "dst"): 8,  # post-place move
+}
+
+
+class Plan:
+    """A task plan: the product path, its transfers and the executed actions of Fig. 3.5."""
+
+    def __init__(self, objects: tuple[str, ...], path: list[tuple[Node, int]]):
+        self.objects = objects
+        self.nodes: list[PlanNode] = [
+            PlanNode(v.action, v.ee, v.held, v.where(objects), z) for v, z in path
+        ]
+        self.dfa_run: list[int] = [z for _, z in path]
+        self.transfers: list[Transfer] = []
+        self.actions: list[ExecutedAction] = []
+        self._build()
+
+    @property
+    def edges(self) -> int:
+        """Number of product edges (the plan's cost, unit weights)."""
+        return len(self.nodes) - 1
+
+    @property
+    def initial_placement(self) -> dict[str, str]:
+        return dict(self.nodes[0].placement)
+
+    @property
+    def final_placement(self) -> dict[str, str]:
+        """Where the objects are at the end (``inter`` for one still held)."""
+        return dict(self.nodes[-1].placement)
+
+    def _build(self) -> None:
+        nodes = self.nodes
+        i = 0
+        while i < len(nodes) - 1:
+            a, b = nodes[i], nodes[i + 1]
+            if a.action is Motion.GRASP and b.action is Motion.HOLD:
+                obj, src = b.held, a.ee_location
+                stage, target = 4, None
+                j = i + 1
+                while j + 1 < len(nodes) and nodes[j + 1].action in (Motion.HOLD, Motion.PLACE):
+                    j += 1
+                    n = nodes[j]
+                    if n.ee_location == INTER:
+                        stage = max(stage, 5)
+                    elif n.action is Motion.PLACE:
+                        stage, target = 7, n.ee_location
+                    elif n.ee_location != src:
+                        stage, target = 6, n.ee_location
+                if j + 1 < len(nodes) and nodes[j + 1].action is Motion.MOVE:
+                    j += 1
+                    stage = 8
+                index = len(self.transfers)
+                self.transfers.append(Transfer(obj, src, target if stage == 8 else None))
+                self.actions.extend(transfer_actions(obj, src, target or INTER, index)[:stage])
+                i = j
+            else:
+                i += 1
+
+    def summary(self) -> str:
+        """One line per transfer: "move the meat from prep to heat"."""
+        if not self.transfers:
+            return "nothing to do: the formula already holds in the initial placement"
+        return "\n".join(str(t) for t in self.transfers)
+
+    def to_json(self) -> dict:
+        return {
+            "transfers": [t.to_json() for t in self.transfers],
+            "nodes": [n.to_json() for n in self.nodes],
+            "actions": [a.to_json() for a in self.actions],
+        }
+
+
+@dataclass
+class PlanResult:
+    """The answer of :func:`plan_task`; ``status`` is "plan", "no_plan", "cancelled" or "timeout"."""
+
+    formula: str
+    status: str
+    automaton: Automaton
+    plan: Plan | None = None
+    reason: str | None = None
+    stats: dict = field(default_factory=lambda: {"explored": 0, "seconds": 0.0})
+
+    @property
+    def satisfiable(self) -> bool:
+        return self.status == "plan"
+
+    def to_json(self) -> dict:
+        """The ``--json`` object of ``python -m core.plan``."""
+        return {
+            "formula": self.formula,
+            "satisfiable": self.satisfiable,
+            "dfa": {"states": self.automaton.num_states, "edges": self.automaton.num_edges},
+            "plan": None if self.plan is None else self.plan.to_json(),
+            "stats": {"explored": self.stats["explored"], "seconds": self.stats["seconds"]},
+        }
+
+
+def plan_task(
+    scene: Scene | str,
+    formula: str,
+    prune: bool = False,
+    time_budget: float | None = 10.0,
+    cancel=None,
+    progress: Callable[[int], None] | None = None,
+    placement: dict[str, str] | None = None,
+    heuristic: bool = True,
+) -> PlanResult:
+    """Plan ``formula`` on ``scene`` (a Scene, or a scene name/path for :func:`load_scene`).
+
+    ``prune`` drops automaton edges that need one object in two labels at once (§7.2);
+    ``time_budget`` (seconds, None: none) bounds the search; ``cancel`` is a ``threading.Event``
+    that stops it when set; ``progress`` receives the explored count now and then; ``placement``
+    (``{object: location}``) replaces the scene's initial placement, e.g. to plan again from the
+    current state. Bad input raises :class:`TaskError` (``core.scene.SceneError`` for a scene).
+    """
+    if not isinstance(scene, Scene):
+        scene = load_scene(scene)
+    t0 = time.perf_counter()
+    f = parse_task(formula, scene)
+    abstraction = Abstraction(scene)
+    try:
+        start = abstraction.placement(placement)
+    except PlacementError as e:
+        raise TaskError(str(e), hint=f"locations: {', '.join(abstraction.locations)}") from None
+    automaton = Automaton.from_formula(f, prune=prune)
+    budget = None if time_budget is None else max(0.0, time_budget - (time.perf_counter() - t0))
+    if not automaton.accepting:
+        res = SearchResult("no_plan")
+    else:
+        res = search(abstraction, automaton, start, time_budget=budget, cancel=cancel, progress=progress, heuristic=heuristic)
+    seconds = time.perf_counter() - t0
+    result = PlanResult(
+        formula=formula,
+        status=res.status,
+        automaton=automaton,
+        stats={"explored": res.explored, "seconds": seconds},
+    )
+    if res.status == "plan":
+        result.plan = Plan(abstraction.objects, res.path)
+    elif res.status == "no_plan":
+        result.reason = res.reason or explain_no_plan(automaton, abstraction, res)
+    elif res.status == "timeout":
+        result.reason = f"no plan found within the time budget of {time_budget:g} s ({res.explored} nodes explored)"
+    else:
+        result.reason = f"cancelled after {res.explored} explored nodes"
+    return result
+
+
+# ---- explaining "no plan" -------------------------------------------------------------------
+
+
+def _impossibility(pos: int, automaton: Automaton, abstraction: Abstraction) -> str | None:
+    """Why the letters with all of ``pos`` true cannot occur, or None if they can."""
+    props = automaton.letter_props(pos)
+    by_obj: dict[str, list[str]] = {}
+    by_label: dict[str, list[str]] = {}
+    for p in props:
+        obj, lab = p.split(".", 1)
+        by_obj.setdefault(obj, []).append(lab)
+        by_label.setdefault(lab, []).append(obj)
+    for obj, labs in by_obj.items():
+        if len(labs) > 1:
+            return f"the {obj} in two places at once ({' and '.join(labs)})"
+    for lab, objs in by_label.items():
+        cap = sum(1 for loc in abstraction.locations if abstraction.label_of[loc] == lab)
+        if len(objs) > cap:
+            where = "one location" if cap == 1 else f"{cap} locations"
+            names = " and ".join(f"the {o}" for o in objs) if len(objs) == 2 else ", ".join(objs)
+            return f"{names} {'both' if len(objs) == 2 else 'all'} at {lab}, which has only {where}"
+    if len(by_obj) > 0 and sum(len(v) for v in by_obj.values()) > len(abstraction.locations):
+        return "more objects placed than there are locations"
+    return None
+
+
+def explain_no_plan(automaton: Automaton, abstraction: Abstraction, res: SearchResult) -> str:
+    """A short reason for a task without a plan."""
+    full = automaton.unpruned or automaton
+    if not full.accepting:
+        return "the formula is unsatisfiable: no sequence of placements can make it true"
+    # Letters that enter an accepting state: if every one is physically impossible, say why.
+    reasons = []
+    for e in full.edges:
+        if e.dst in full.accepting and e.src not in full.accepting:
+            for pos, _ in e.cubes:
+                why = _impossibility(pos, full, abstraction)
+                if why is None:
+                    break
+                reasons.append(why)
+            else:
+                continue
+            break
+    else:
+        if reasons:
+            return f"the formula needs {reasons[0]}"
+    if res.extra.get("relaxation"):
+        return (
+            "the placements the formula asks for cannot follow one another that way: an object "
+            "changes place only by a grasp, a hold and a place, several steps apart, and each label "
+            "has room for as many objects as it has locations"
+        )
+    return f"no sequence of transfers satisfies the formula ({res.explored} reachable decision points explored)"
+
+
+def formula_objects(formula: str) -> tuple[str, ...]:
+    """Objects named in a formula (helper for callers that show them)."""
+    return tuple(dict.fromkeys(p.split(".", 1)[0] for p in formula_propositions(parse_task(formula))))
