@@ -14,6 +14,7 @@ All point Jacobians are those of the end-effector position p: ``J_p`` (3x6) with
 
 from __future__ import annotations
 
+import math
 from typing import Protocol, Sequence
 
 import numpy as np
@@ -21,7 +22,8 @@ import numpy as np
 from core.geometry import ConeTrunk, Cylinder, Line, Plane, PyramidTrunk
 from core.robot import DOWN, EndEffector
 
-INF = np.inf
+INF = 1e30
+"""An absent bound; both QP solvers read |bound| >= 1e30 as infinite."""
 
 
 class Constraint(Protocol):
@@ -119,10 +121,12 @@ class ObjectCylinders:
         self.eta_line = float(eta_line)
         self.eta_plane = float(eta_plane)
         self.values = np.zeros(self.n_rows)
+        self.set_bases(self.bases.copy())
 
     def set_bases(self, bases: np.ndarray) -> None:
         """Object base centres (k x 3) from the current world state."""
         self.bases[:] = bases
+        self._geom = [(float(b[0]), float(b[1]), float(b[2]) + self.cut_height) for b in self.bases]
 
     @property
     def geometry(self) -> tuple[tuple[Cylinder, Plane], ...]:
@@ -132,16 +136,23 @@ class ObjectCylinders:
         )
 
     def write(self, ee, A, lower, upper):
-        p, Jp = ee.position, ee.jacobian[:3]
-        r = p[:2] - self.bases[:, :2]  # perpendicular offset from each vertical centre line
-        D = np.einsum("ij,ij->i", r, r)
-        radial = np.sqrt(D) - self.radius
-        vertical = p[2] - (self.bases[:, 2] + self.cut_height)
-        use_line = radial >= vertical
-        np.maximum(radial, vertical, out=self.values)
-        line_rows = -2.0 * (r @ Jp[:2])  # -J_{p,l} with J_{p,l} = 2 r^T J_p
-        A[:] = np.where(use_line[:, None], line_rows, -Jp[2])
-        upper[:] = np.where(use_line, self.eta_line * (D - self.radius**2), self.eta_plane * vertical)
+        px, py, pz = ee.position.tolist()
+        Jx, Jy, Jz = ee.jacobian[0], ee.jacobian[1], ee.jacobian[2]
+        R, R2, values = self.radius, self.radius**2, self.values
+        for i, (bx, by, cut) in enumerate(self._geom):  # k is small: scalar arithmetic beats numpy here
+            rx, ry = px - bx, py - by  # offset from the vertical centre line
+            D = rx * rx + ry * ry
+            radial, vertical = math.sqrt(D) - R, pz - cut
+            row = A[i]
+            if radial >= vertical:  # cylinder row: -J_{p,l} qdot <= eta_l (D - R^2), J_{p,l} = 2 r^T J_p
+                np.multiply(Jx, -2.0 * rx, out=row)
+                row -= (2.0 * ry) * Jy
+                upper[i] = self.eta_line * (D - R2)
+                values[i] = radial
+            else:  # cut-plane row: -J_{p,n_pi} qdot <= eta_pi d_{p,n_pi}
+                np.negative(Jz, out=row)
+                upper[i] = self.eta_plane * vertical
+                values[i] = vertical
         lower[:] = -INF
 
 
@@ -154,6 +165,7 @@ class RobotAxisCylinder:
         self.name = name
         self.labels = ("robot_axis",)
         self.base = np.asarray(base, dtype=float).reshape(3).copy()
+        self._bx, self._by = float(self.base[0]), float(self.base[1])
         self.radius = float(radius)
         self.eta = float(eta)
         self.values = np.zeros(1)
@@ -163,11 +175,13 @@ class RobotAxisCylinder:
         return Cylinder(Line.through(self.base, (0, 0, 1)), self.radius)
 
     def write(self, ee, A, lower, upper):
-        r = ee.position[:2] - self.base[:2]
-        D = float(r @ r)
-        self.values[0] = np.sqrt(D) - self.radius
-        np.dot(r, ee.jacobian[:2], out=A[0])
-        A[0] *= -2.0
+        px, py, _ = ee.position.tolist()
+        rx, ry = px - self._bx, py - self._by
+        D = rx * rx + ry * ry
+        self.values[0] = math.sqrt(D) - self.radius
+        row = A[0]
+        np.multiply(ee.jacobian[0], -2.0 * rx, out=row)  # -J_{p,l_z} = -2 r^T J_p
+        row -= (2.0 * ry) * ee.jacobian[1]
         upper[0] = self.eta * (D - self.radius**2)
         lower[0] = -INF
 
@@ -237,17 +251,23 @@ class ApproachCone:
         self.axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
         self.d_safe = 2.0 - 2.0 * np.cos(self.angle)
         self.values = np.zeros(1)
+        self._t = tuple(self.axis.tolist())
 
     @property
     def geometry(self) -> tuple[np.ndarray, float]:
         return self.axis, self.angle
 
     def write(self, ee, A, lower, upper):
-        a = ee.rotation[:, 0]
-        c = float(a @ self.axis)
-        self.values[0] = self.angle - np.arccos(min(1.0, max(-1.0, c)))
-        np.dot(np.cross(a, self.axis), ee.jacobian[3:], out=A[0])
-        A[0] *= -2.0
+        ax, ay, az = ee.rotation[:, 0].tolist()  # approach axis a
+        tx, ty, tz = self._t
+        c = ax * tx + ay * ty + az * tz
+        self.values[0] = self.angle - math.acos(min(1.0, max(-1.0, c)))
+        # J_D = -2 (a x t)^T J_w
+        Jw = ee.jacobian
+        row = A[0]
+        np.multiply(Jw[3], -2.0 * (ay * tz - az * ty), out=row)
+        row -= (2.0 * (az * tx - ax * tz)) * Jw[4]
+        row -= (2.0 * (ax * ty - ay * tx)) * Jw[5]
         upper[0] = self.eta * (self.d_safe - (2.0 - 2.0 * c))
         lower[0] = -INF
 
@@ -282,25 +302,30 @@ class PointCone:
         self._r = trunk.radius
         self._tan = trunk.tan_phi
         self._anchor = trunk.anchor
-        self._row = np.zeros(3)
+        self._nt = tuple(self._n.tolist())
+        self._ct = tuple(self._c.tolist())
+        self._c_height = float(self._n @ self._c) - self._d  # height of the axis point (0: on the plane)
 
     @property
     def geometry(self) -> ConeTrunk:
         return self.trunk
 
     def write(self, ee, A, lower, upper):
-        p = ee.position
-        n = self._n
-        h_c = float(n @ p) - self._d
-        v = p - self._c
-        perp = v - (v @ n) * n
-        D2 = float(perp @ perp)
+        px, py, pz = ee.position.tolist()
+        nx, ny, nz = self._nt
+        vx, vy, vz = px - self._ct[0], py - self._ct[1], pz - self._ct[2]
+        along = vx * nx + vy * ny + vz * nz
+        h_c = along + self._c_height  # d^pi_{p,pi}: height over the target plane
+        ux, uy, uz = vx - along * nx, vy - along * ny, vz - along * nz  # perpendicular offset from the axis
+        D2 = ux * ux + uy * uy + uz * uz
         R1 = self._r + self._tan * (h_c - self._anchor)  # R' (eq. 4.16)
-        self.values[0] = R1 - np.sqrt(D2)
-        row = self._row
-        np.multiply(perp, 2.0, out=row)  # J_{p,l} = 2 perp^T J_p
-        row -= (2.0 * self._tan * R1) * n  # - 2 tan^2(phi)(h + h_c) J_{p,pi}
-        np.dot(row, ee.jacobian[:3], out=A[0])
+        self.values[0] = R1 - math.sqrt(D2)
+        k = 2.0 * self._tan * R1  # 2 tan^2(phi) (h + h_c)
+        J = ee.jacobian
+        row = A[0]  # J_cone,p = 2 u^T J_p - k n^T J_p (eq. 4.23)
+        np.multiply(J[0], 2.0 * ux - k * nx, out=row)
+        row += (2.0 * uy - k * ny) * J[1]
+        row += (2.0 * uz - k * nz) * J[2]
         upper[0] = self.eta * (R1 * R1 - D2)  # eta_l D~_l (eqs. 4.17, 4.23)
         lower[0] = -INF
 

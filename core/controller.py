@@ -16,6 +16,7 @@ after ``max_steps``. ``infeasible`` / ``solver_error`` report a failed QP with t
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,6 +24,7 @@ import numpy as np
 from core import actions as A
 from core.actions import TABLE_4_1, ActionSpec, WorldState, pose_target, target_plane
 from core.constraints import (
+    INF,
     ApproachCone,
     CentreLine,
     JointPositionLimits,
@@ -133,9 +135,16 @@ class MotionController:
         for c in self.constraints:
             self._slices.append((c, slice(i, i + c.n_rows)))
             i += c.n_rows
+        qp = self._qp
+        self._views = [(c, qp.W[s], qp.lower[s], qp.upper[s]) for c, s in self._slices]
         self._stability = self.params.stability(spec.objective)
+        self._cylinders = next((c for c in self.constraints if isinstance(c, ObjectCylinders)), None)
+        self._line = next((c for c in self.constraints if isinstance(c, CentreLine)), None)
+        self._region_c = next((c for c in self.constraints if c.name in ("W(pi_4..7)", "W(l_cone^point)")), None)
+        self._key = self._world_key(world)
         self._prev = np.zeros(self.objective.size)
-        self._hess_diag = np.diag_indices(6)
+        self._diff = np.zeros(self.objective.size)
+        self._damping = self.params.damping * np.eye(6)
 
     def _limits(self) -> list:
         r, cp = self.robot, self.cp
@@ -167,32 +176,38 @@ class MotionController:
             raise ControlError(f"{action}: no region {action.location!r} in the world state; known: {', '.join(world.regions)}")
 
     # ---- per step ------------------------------------------------------------------------------
+    def _world_key(self, world: WorldState) -> tuple:
+        """The part of the world this action's targets depend on (re-targeting only when it changes)."""
+        kind, act = self.action.kind, self.action
+        if kind in (ActionKind.PRE_MOVE, ActionKind.MOVE, ActionKind.POST_PLACE_MOVE):
+            return tuple(world.objects[act.object].ravel().tolist())
+        if kind is ActionKind.HOLD:
+            return tuple(np.asarray(world.regions.get("inter", self.scene.robot.inter)).tolist())
+        if kind is ActionKind.RELAXED_HOLD:
+            return tuple(world.region(act.location).tolist())
+        return ()
+
     def _refresh(self, world: WorldState, ee) -> None:
         """Follow moving objects and regions: targets and constraint geometry from the current world."""
+        if self._cylinders is not None:
+            self._cylinders.set_bases(self._bases(world))
+        key = self._world_key(world)
+        if key == self._key:
+            return
+        self._key = key
         act = self.action
-        for c in self.constraints:
-            if isinstance(c, ObjectCylinders):
-                c.set_bases(self._bases(world))
-            elif isinstance(c, CentreLine):
-                base = world.object_base(act.object)
-                if np.any(np.abs(base[:2] - c._point[:2]) > 1e-9):
-                    c.set_line(base)
+        if self._line is not None:
+            self._line.set_line(world.object_base(act.object))
         if self.objective.kind == "pose":
-            if act.kind is not ActionKind.HOLD or "inter" in world.regions:
-                self.objective.set_target(*pose_target(act.kind, act.object, act.location, world, self.scene, ee, self._start))
-        else:
-            plane = target_plane(act.location, world, self.scene)
-            roi = self.region_of_interest
-            if roi is not None and (abs(plane.offset - roi.target_plane.offset) > 1e-9
-                                    or np.any(np.abs(world.region(act.location)[:2] - roi.center[:2]) > 1e-9)):
-                self.objective.set_plane(plane)
-                for i, c in enumerate(self.constraints):
-                    if isinstance(c, (PlaneKeepOut, PointCone)) and c.name in ("W(pi_4..7)", "W(l_cone^point)"):
-                        new = self._region(act, ee, world)
-                        if isinstance(c, PointCone):
-                            c.set_trunk(new.trunk)
-                        else:
-                            c.set_planes(self.region_of_interest.planes)
+            self.objective.set_target(*pose_target(act.kind, act.object, act.location, world, self.scene, ee, self._start))
+            return
+        self.objective.set_plane(target_plane(act.location, world, self.scene))
+        if self._region_c is not None:  # the region moved: set the region of interest up again from here
+            fresh = self._region(act, ee, world)
+            if isinstance(fresh, PointCone):
+                self._region_c.set_trunk(fresh.trunk)
+            else:
+                self._region_c.set_planes(self.region_of_interest.planes)
 
     def step(self, q: np.ndarray, world: WorldState) -> StepResult:
         """One control period: joint velocities for joint angles ``q`` in ``world``."""
@@ -206,19 +221,20 @@ class MotionController:
         err, J = self.objective.evaluate(ee)
         qp = self._qp
         p = self.params
-        np.dot(J.T, J, out=qp.H)
-        qp.H[self._hess_diag] += p.damping
-        np.dot(J.T, err, out=qp.g)
-        qp.g *= p.gain
-        for c, s in self._slices:
-            c.write(ee, qp.W[s], qp.lower[s], qp.upper[s])
-        qp.box_lo[:] = -np.inf
-        qp.box_hi[:] = np.inf
+        Jt = J.T
+        np.dot(Jt, J, out=qp.H)
+        qp.H += self._damping  # H = J^T J + lambda I
+        np.dot(Jt, err, out=qp.g)
+        qp.g *= p.gain  # g = eta J^T x~
+        for c, W, lo, hi in self._views:
+            c.write(ee, W, lo, hi)
+        qp.box_lo.fill(-INF)
+        qp.box_hi.fill(INF)
         for lim in self.limits:
             lim.bounds(q, qp.box_lo, qp.box_hi)
         res = qp.solve()
         self.steps += 1
-        norm = float(np.sqrt(err @ err))
+        norm = math.sqrt(float(err @ err))
         distances = self.distances()
         if res.status != "solved":
             why = self._infeasibility() if res.status == "infeasible" else res.message
@@ -230,7 +246,9 @@ class MotionController:
         p = self.params
         if norm <= p.error_norm:
             return "converged", f"{self.action}: converged, task error {norm:.4f} <= {p.error_norm}"
-        change = float(np.linalg.norm(err - self._prev)) if self.steps > 1 else np.inf
+        d = self._diff
+        np.subtract(err, self._prev, out=d)
+        change = math.sqrt(float(d @ d)) if self.steps > 1 else math.inf
         self._prev[:] = err
         self._stable = self._stable + 1 if change < self._stability else 0
         if self._stable >= p.stability_count:

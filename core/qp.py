@@ -25,11 +25,13 @@ BIG = 1e30  # both solvers treat |bound| >= 1e30 as infinite
 ZERO_ROW = 1e-12  # squared row norm below which a row is treated as zero
 ACCEPT_VIOLATION = 1e-3  # an OSQP iterate at the iteration limit is used if no bound is violated by more
 OSQP_SETTINGS = dict(
-    verbose=False, eps_abs=1e-4, eps_rel=1e-4, polishing=True, warm_starting=True, max_iter=4000,
-    adaptive_rho=True,
+    verbose=False, eps_abs=1e-4, eps_rel=1e-4, polishing=True, warm_starting=True, max_iter=20_000,
+    adaptive_rho=False,
 )
 """Tolerances 1e-4 plus polishing: the polished solution is exact where the active set is clear, and
-the ADMM iterate otherwise violates a row by well under 1 mm/s."""
+the ADMM iterate otherwise violates a row by well under 1 mm/s. A fixed rho converged on every QP of
+recorded closed-loop runs where adaptive rho sometimes hit the iteration limit (the relaxed hold's
+cost is flat, lambda = 0.001, and its optimum often sits on a vertex of several constraints)."""
 
 
 @dataclass
@@ -80,8 +82,8 @@ class ControlQP:
                 self.upper[zero] = np.maximum(self.upper[zero], 0.0)
             else:
                 self.relaxed_rows = 0
-        np.clip(lo, -BIG, BIG, out=lo)
-        np.clip(hi, -BIG, BIG, out=hi)
+        np.maximum(lo, -BIG, out=lo)
+        np.minimum(hi, BIG, out=hi)
 
     def solve(self) -> QPResult:
         self._sanitise()

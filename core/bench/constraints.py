@@ -1,0 +1,152 @@
+"""``python -m core.bench constraints [--json] [--samples N] [--runs R]``: constraint and step cost.
+
+Reproduces Table 6.4: over ``N`` (10 000) random joint configurations, the time to compute the
+point-cone constraint (its Jacobian and signed squared distance, eq. 4.23) and the four plane
+constraints of a square region (four Jacobians and distances, eq. 4.8), each including the
+forward kinematics and end-effector Jacobian it needs. Then one full control step of the relaxed
+hold into a square region (kinematics, every Table 4.1 row, the QP solve), timed over a closed-loop
+run from the intermediate point, with OSQP (default) and DAQP. Medians of per-call times, median
+over ``R`` runs; the machine is shared, so expect noise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from core.actions import WorldState
+from core.constraints import PlaneKeepOut, PointCone, pyramid_planes
+from core.controller import MotionController
+from core.geometry import ConeTrunk, PyramidTrunk
+from core.params import ConstraintParams, ControllerParams
+from core.robot import Jaco
+from core.scene import load_scene
+from core.steps import ActionKind, ExecutedAction
+
+THESIS_MS = {"point_cone": 0.0513916, "planes": 0.180781}  # Table 6.4 (C++, i7-8550U), means
+
+
+def _time_constraint(robot: Jaco, constraint, qs: np.ndarray, with_kinematics: bool = True) -> float:
+    n = constraint.n_rows
+    A, lo, hi = np.zeros((n, 6)), np.zeros(n), np.zeros(n)
+    times = np.empty(len(qs))
+    clock = time.perf_counter
+    if with_kinematics:
+        for i, q in enumerate(qs):
+            t = clock()
+            ee = robot.forward(q)
+            constraint.write(ee, A, lo, hi)
+            times[i] = clock() - t
+    else:
+        ees = [robot.forward(q) for q in qs[:1]]
+        ee = ees[0]
+        for i in range(len(qs)):
+            t = clock()
+            constraint.write(ee, A, lo, hi)
+            times[i] = clock() - t
+    return float(np.median(times) * 1e3)
+
+
+def _time_step(scene, robot: Jaco, solver: str, max_steps: int = 1500) -> tuple[float, int, str]:
+    world = WorldState.initial(scene)
+    world.held = "meat"
+    ctrl = MotionController(scene, robot, params=ControllerParams(solver=solver))
+    hold = ExecutedAction(ActionKind.HOLD, "meat", "inter")
+    q = np.array(scene.robot.home, dtype=float)
+    ctrl.begin(hold, q, world)
+    for _ in range(max_steps):  # bring the arm to the intermediate point first
+        res = ctrl.step(q, world)
+        if res.done:
+            break
+        q = q + res.qdot * ctrl.params.period
+    ctrl.begin(ExecutedAction(ActionKind.RELAXED_HOLD, "meat", "heat"), q, world)
+    rows = ctrl._qp.m + ctrl._qp.n
+    times = []
+    clock = time.perf_counter
+    for _ in range(max_steps):
+        t = clock()
+        res = ctrl.step(q, world)
+        times.append(clock() - t)
+        if res.done:
+            break
+        q = q + res.qdot * ctrl.params.period
+    return float(np.median(times) * 1e3), rows, res.status
+
+
+def measure(samples: int = 10_000, runs: int = 3, seed: int = 0) -> dict:
+    scene = load_scene("assistive")
+    robot = Jaco.from_scene(scene)
+    cp = ConstraintParams()
+    rng = np.random.default_rng(seed)
+    qs = np.array([robot.random_configuration(rng) for _ in range(samples)])
+    start = robot.forward(np.array(scene.robot.home)).position.copy()
+    centre = np.array(scene.location("heat").center)
+    from core.geometry import Plane
+
+    plane = Plane(np.array([0.0, 0.0, 1.0]), scene.table_top + scene.robot.grasp_height)
+    cone = PointCone(ConeTrunk.around(plane, centre, scene.target_radius, start), cp.point_cone_eta)
+    pyramid = PyramidTrunk.around(plane, centre, scene.target_side, start)
+    planes = pyramid_planes(pyramid, cp.square_eta, cp.square_safe)
+    single = [PlaneKeepOut.of(f"plane_{i}", [p], cp.square_eta, cp.square_safe) for i, p in enumerate(pyramid.planes)]
+
+    class FourSingles:  # four separate plane constraints, one Jacobian and distance each
+        n_rows = 4
+
+        def write(self, ee, A, lo, hi):
+            for i, c in enumerate(single):
+                c.write(ee, A[i : i + 1], lo[i : i + 1], hi[i : i + 1])
+
+    out = {k: [] for k in ("point_cone", "planes", "planes_separate", "point_cone_rows_only", "planes_rows_only",
+                           "fk", "step_osqp", "step_daqp")}
+    rows = 0
+    status = {}
+    for _ in range(runs):
+        out["point_cone"].append(_time_constraint(robot, cone, qs))
+        out["planes"].append(_time_constraint(robot, planes, qs))
+        out["planes_separate"].append(_time_constraint(robot, FourSingles(), qs))
+        out["point_cone_rows_only"].append(_time_constraint(robot, cone, qs, with_kinematics=False))
+        out["planes_rows_only"].append(_time_constraint(robot, planes, qs, with_kinematics=False))
+        t = np.empty(len(qs))
+        for i, q in enumerate(qs):
+            t0 = time.perf_counter()
+            robot.forward(q)
+            t[i] = time.perf_counter() - t0
+        out["fk"].append(float(np.median(t) * 1e3))
+        for solver in ("osqp", "daqp"):
+            ms, rows, status[solver] = _time_step(scene, robot, solver)
+            out[f"step_{solver}"].append(ms)
+    med = {k: float(np.median(v)) for k, v in out.items()}
+    med["step_rows"] = rows
+    med["step_status"] = status
+    return med
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m core.bench constraints", description=__doc__.splitlines()[0])
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    ap.add_argument("--samples", type=int, default=10_000, help="random configurations (default 10000)")
+    ap.add_argument("--runs", type=int, default=3, help="repetitions; the median is reported (default 3)")
+    args = ap.parse_args(argv)
+    if args.samples < 1 or args.runs < 1:
+        ap.error("--samples and --runs must be positive")
+    m = measure(args.samples, args.runs)
+    if args.json:
+        print(json.dumps({"point_cone_ms": round(m["point_cone"], 5), "planes_ms": round(m["planes"], 5),
+                          "step_ms": round(m["step_osqp"], 5), "step_rows": m["step_rows"]}))
+        return 0
+    ratio = m["planes"] / m["point_cone"]
+    print(f"constraint cost, median of {args.samples} random configurations (x{args.runs} runs), ms per call")
+    print(f"{'':42s}{'ours':>10s}{'thesis (Table 6.4)':>20s}")
+    print(f"{'point-cone (kinematics + row)':42s}{m['point_cone']:10.4f}{THESIS_MS['point_cone']:20.4f}")
+    print(f"{'four planes (kinematics + 4 rows)':42s}{m['planes']:10.4f}{THESIS_MS['planes']:20.4f}")
+    print(f"{'four planes, four separate constraints':42s}{m['planes_separate']:10.4f}")
+    print(f"{'  of which kinematics (forward + Jacobian)':42s}{m['fk']:10.4f}")
+    print(f"{'point-cone row alone':42s}{m['point_cone_rows_only']:10.4f}")
+    print(f"{'four plane rows alone (vectorised)':42s}{m['planes_rows_only']:10.4f}")
+    print(f"four planes / point-cone: {ratio:.2f}x here, {THESIS_MS['planes'] / THESIS_MS['point_cone']:.2f}x in the thesis")
+    print(f"full relaxed-hold step ({m['step_rows']} QP rows incl. 6 joint bounds), median over a closed-loop run:")
+    print(f"  OSQP {m['step_osqp']:.4f} ms   DAQP {m['step_daqp']:.4f} ms   (runs ended: {m['step_status']})")
+    return 0
