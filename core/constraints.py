@@ -121,6 +121,7 @@ class ObjectCylinders:
         self.eta_line = float(eta_line)
         self.eta_plane = float(eta_plane)
         self.values = np.zeros(self.n_rows)
+        self.on_line = np.zeros(self.n_rows, dtype=bool)  # which row each object used at the last write
         self.set_bases(self.bases.copy())
 
     def set_bases(self, bases: np.ndarray) -> None:
@@ -144,6 +145,7 @@ class ObjectCylinders:
             D = rx * rx + ry * ry
             radial, vertical = math.sqrt(D) - R, pz - cut
             row = A[i]
+            self.on_line[i] = radial >= vertical
             if radial >= vertical:  # cylinder row: -J_{p,l} qdot <= eta_l (D - R^2), J_{p,l} = 2 r^T J_p
                 np.multiply(Jx, -2.0 * rx, out=row)
                 row -= (2.0 * ry) * Jy

@@ -1,0 +1,174 @@
+"""VFI constraint rows (§4.2): Jacobians by finite differences, branch choices, joint limits, the QP."""
+
+import numpy as np
+import pytest
+
+from core.constraints import (
+    INF,
+    ApproachCone,
+    CentreLine,
+    JointPositionLimits,
+    JointVelocityLimits,
+    ObjectCylinders,
+    PlaneKeepOut,
+    PointCone,
+    RobotAxisCylinder,
+    pyramid_planes,
+)
+from core.geometry import ConeTrunk, Plane, PyramidTrunk
+from core.qp import ControlQP
+from core.robot import EndEffector, Jaco
+
+RNG = np.random.default_rng(11)
+TARGET = Plane(np.array([0.0, 0.0, 1.0]), 0.06)
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return Jaco()
+
+
+def rows(c, ee):
+    A, lo, hi = np.zeros((c.n_rows, 6)), np.zeros(c.n_rows), np.zeros(c.n_rows)
+    c.write(ee, A, lo, hi)
+    return A, lo, hi
+
+
+def constraints():
+    start = np.array([0.3, 0.0, 0.35])
+    pyramid = PyramidTrunk.around(TARGET, [-0.2, 0.35, 0], 0.087, start, anchor=0.009)
+    cone = ConeTrunk.around(TARGET, [-0.2, 0.35, 0], 0.0434, start, anchor=0.009)
+    env = [("table", [0, 0, 1], 0.005), ("right_wall", [0, 1, 0], -0.6), ("front_wall", [1, 0, 0], -0.43)]
+    bases = np.array([[0.3, 0.1, 0.0], [0.0, 0.4, 0.0], [0.2, -0.35, 0.0]])
+    return {
+        "environment planes": (PlaneKeepOut("W(pi_1..3)", env, eta=5.0, safe=0.05), 5.0),
+        "pyramid planes": (pyramid_planes(pyramid, eta=1.0, safe=0.0), 1.0),
+        "object cylinders": (ObjectCylinders(["a", "b", "c"], bases, 0.0566, 0.15, 5.0, 5.0), 5.0),
+        "robot axis": (RobotAxisCylinder(np.zeros(3), 0.15, 5.0), 5.0),
+        "centre line": (CentreLine(np.array([0.3, 0.1, 0.0]), gain=10.0), 10.0),
+        "approach cone": (ApproachCone(0.1, 50.0), 50.0),
+        "point cone": (PointCone(cone, 50.0), 50.0),
+    }
+
+
+@pytest.mark.parametrize("name", list(constraints()))
+def test_rows_are_minus_the_gradient_of_the_guarded_function(robot, name):
+    """Every row has the VFI form -J_f qdot <= eta f(q) (equalities: = ), with f = upper / eta.
+
+    Checked against central finite differences of f at random configurations."""
+    c, eta = constraints()[name]
+    h = 1e-6
+    checked = 0
+    for _ in range(25):
+        q = robot.random_configuration(RNG)
+        A, lo, hi = rows(c, robot.forward(q))
+        assert np.all(hi < INF)
+        fd = np.zeros_like(A)
+        for i in range(6):
+            dq = np.zeros(6)
+            dq[i] = h
+            up = rows(c, robot.forward(q + dq))[2] / eta
+            down = rows(c, robot.forward(q - dq))[2] / eta
+            fd[:, i] = -(up - down) / (2 * h)
+        # the semi-infinite cylinder switches rows on a kink: skip samples that straddle it
+        if name == "object cylinders":
+            def branch(qq):
+                rows(c, robot.forward(qq))
+                return c.on_line.copy()
+            here = branch(q)
+            if any(np.any(branch(q + s * h * e) != here) for e in np.eye(6) for s in (1, -1)):
+                continue
+        assert np.allclose(A, fd, atol=1e-5, rtol=1e-4), name
+        checked += 1
+    assert checked >= 15
+
+
+def test_signed_distances_are_exposed_with_labels(robot):
+    ee = robot.forward(robot.random_configuration(RNG))
+    for name, (c, _) in constraints().items():
+        rows(c, ee)
+        assert len(c.labels) == len(c.values) or name in ("centre line",)
+        assert np.all(np.isfinite(c.values))
+
+
+def test_object_cylinder_uses_the_cut_plane_above_the_object_and_the_line_beside_it():
+    cyl = ObjectCylinders(["box"], np.array([[0.0, 0.0, 0.0]]), 0.0566, 0.15, 5.0, 5.0)
+    J = np.hstack([np.eye(3), np.zeros((3, 3))])
+    J = np.vstack([J, np.zeros((3, 6))])  # qdot[0:3] = end-effector velocity
+    above = EndEffector(np.array([0.01, 0.0, 0.2]), np.eye(3), J)
+    A, _, hi = rows(cyl, above)
+    assert np.allclose(A[0, :3], [0, 0, -1]) and hi[0] == pytest.approx(5.0 * 0.05)  # may not sink below the cut
+    assert cyl.values[0] == pytest.approx(0.05)
+    beside = EndEffector(np.array([0.1, 0.0, 0.06]), np.eye(3), J)
+    A, _, hi = rows(cyl, beside)
+    assert np.allclose(A[0, :3], [-0.2, 0, 0]) and hi[0] == pytest.approx(5.0 * (0.01 - 0.0566**2))
+    assert cyl.values[0] == pytest.approx(0.1 - 0.0566)
+    # far above and beside: whichever is safer guards; the bound is never negative outside the zone
+    for p in ([0.3, 0.0, 0.4], [0.05, 0.05, 0.5], [0.2, 0.0, 0.1]):
+        _, _, hi = rows(cyl, EndEffector(np.array(p), np.eye(3), J))
+        assert hi[0] >= 0 and cyl.values[0] > 0
+
+
+def test_centre_line_holds_position_on_the_line_and_pulls_back():
+    line = CentreLine(np.array([0.1, 0.2, 0.0]), gain=10.0)
+    J = np.vstack([np.hstack([np.eye(3), np.zeros((3, 3))]), np.zeros((3, 6))])
+    on = EndEffector(np.array([0.1, 0.2, 0.3]), np.eye(3), J)
+    A, lo, hi = rows(line, on)
+    assert np.allclose(lo, hi) and np.allclose(hi, 0) and np.linalg.matrix_rank(A) == 2
+    assert np.allclose(A[:, 2], 0)  # motion along the line is free
+    off = EndEffector(np.array([0.11, 0.2, 0.3]), np.eye(3), J)
+    A, lo, hi = rows(line, off)
+    v = np.linalg.lstsq(A[:, :3], hi, rcond=None)[0]
+    assert v[0] == pytest.approx(-0.1) and line.values[0] == pytest.approx(0.01)
+
+
+def test_joint_limits_shrink_the_range_about_its_middle(robot):
+    lim = JointPositionLimits(robot.lower, robot.upper, gain=0.1, beta=0.98, period=0.005)
+    rev = ~robot.continuous
+    lo_f, hi_f = np.where(rev, robot.lower, 0.0), np.where(rev, robot.upper, 0.0)
+    mid, half = (lo_f + hi_f) / 2, (hi_f - lo_f) / 2
+    assert np.allclose(lim.upper[rev], (mid + 0.98 * half)[rev]) and np.allclose(lim.lower[rev], (mid - 0.98 * half)[rev])
+    assert np.all(lim.lower[rev] > robot.lower[rev])  # tighter than the URDF, never wider
+    q = np.where(robot.continuous, 0.0, mid)
+    lo, hi = np.full(6, -INF), np.full(6, INF)
+    lim.bounds(q, lo, hi)
+    assert np.allclose(hi[rev], (20.0 * (lim.upper - q))[rev]) and np.allclose(lo[rev], (20.0 * (lim.lower - q))[rev])
+    assert np.all(hi[robot.continuous] >= 1e29)
+    JointVelocityLimits(robot.velocity_limit).bounds(q, lo, hi)
+    assert np.all(hi <= robot.velocity_limit) and np.all(lo >= -robot.velocity_limit)
+
+
+@pytest.mark.parametrize("solver", ["osqp", "daqp"])
+def test_qp_solves_and_reports_infeasibility_without_raising(solver):
+    qp = ControlQP(2, solver=solver)
+    qp.H[:] = np.eye(6)
+    qp.g[:] = -np.ones(6)  # unconstrained optimum: all ones
+    qp.box_lo[:], qp.box_hi[:] = -0.5, 0.5
+    qp.W[0, 0], qp.lower[0], qp.upper[0] = 1.0, -INF, 0.2
+    qp.W[1, 1], qp.lower[1], qp.upper[1] = 1.0, 0.1, 0.1  # equality
+    res = qp.solve()
+    assert res.status == "solved"
+    assert np.allclose(res.x, [0.2, 0.1, 0.5, 0.5, 0.5, 0.5], atol=1e-3)
+    for _ in range(3):  # warm-started re-solves of an updated problem
+        qp.upper[0] = 0.3
+        res = qp.solve()
+        assert res.status == "solved" and res.x[0] == pytest.approx(0.3, abs=1e-3)
+    qp.lower[0], qp.upper[0] = 0.9, INF  # x0 >= 0.9 but |x0| <= 0.5
+    res = qp.solve()
+    assert res.status == "infeasible" and res.message and np.all(res.x == 0)
+
+
+def test_qp_relaxes_zero_rows_that_exclude_zero():
+    qp = ControlQP(1)
+    qp.H[:] = np.eye(6)
+    qp.g[:] = 0.0
+    qp.box_lo[:], qp.box_hi[:] = -1, 1
+    qp.W[0] = 0.0
+    qp.lower[0], qp.upper[0] = -INF, -0.3  # 0 . qdot <= -0.3: infeasible by construction
+    res = qp.solve()
+    assert res.status == "solved" and qp.relaxed_rows == 1
+
+
+def test_unknown_solver_is_refused():
+    with pytest.raises(ValueError, match="unknown QP solver"):
+        ControlQP(1, solver="gurobi")
