@@ -63,10 +63,13 @@ class SimConfig:
     timestep: float = 0.0025
     control_period: float = 0.005
     """Controller sampling time (Table 6.3)."""
-    arm_kp: float = 800.0
-    arm_kv: float = 40.0
+    arm_kp: float = 3000.0
+    arm_kv: float = 100.0
     arm_armature: float = 0.05
     arm_damping: float = 0.5
+    max_lead: float | None = None
+    """Largest servo set-point lead |q_ref - q| (rad) kept between control periods; None: unbounded
+    integration of the commanded velocities."""
     finger_kp: float = 4.0
     finger_force: float = 1.5
     """Finger actuator torque limit (N m): sets the squeeze of a closed gripper."""
@@ -368,7 +371,12 @@ class SimWorld:
         """One control period (5 ms): ``q_ref += qdot * dt`` and the servos track it (Table 6.3)."""
         qdot = np.asarray(qdot, dtype=float)
         dt = self.config.control_period
-        self._q_ref = self._q_ref + qdot * dt
+        q_ref = self._q_ref + qdot * dt
+        lead = self.config.max_lead
+        if lead is not None:
+            q = self.data.qpos[self._ids.arm_qpos]
+            q_ref = np.clip(q_ref, q + qdot * dt - lead, q + qdot * dt + lead)
+        self._q_ref = q_ref
         self._apply_controls(qdot)
         mujoco.mj_step(self.model, self.data, nstep=self.substeps)
 
