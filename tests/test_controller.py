@@ -1,0 +1,225 @@
+"""Closed-loop runs of the motion controller: q integrated from qdot every 5 ms, no simulator.
+
+Each test builds its own small scene (a table, a few regions and objects, optional walls)."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from core.actions import TABLE_4_1, WorldState
+from core.controller import ControlError, MotionController
+from core.geometry import ConeTrunk, PyramidTrunk
+from core.params import ControllerParams
+from core.robot import DOWN, Jaco, pointing_down
+from core.scene import scene_from_dict
+from core.steps import ActionKind, ExecutedAction, transfer_actions
+
+HOME = [-1.5381, 3.1347, 1.3312, 3.1416, 1.8035, 0.0327]  # gripper down at (0.30, 0, 0.35)
+TOL = 1e-3  # signed distances may dip this far below zero (discrete time, QP tolerance)
+
+
+def small_scene(shape="square", dst=(0.05, 0.42), walls=None):
+    data = {
+        "name": "small",
+        "object_size": 0.08,
+        "regions": {"shape": shape, "square_side": 0.2, "circle_radius": 0.1},
+        "objects": {"cup": {"at": "src"}, "box": {"at": "other"}},
+        "locations": {
+            "src": {"label": "src", "center": [0.35, 0.25]},
+            "dst": {"label": "dst", "center": list(dst)},
+            "other": {"label": "other", "center": [0.3, -0.3]},
+        },
+        "robot": {"base": [0, 0, 0], "yaw": 0.0, "home": HOME, "inter": [0.25, 0.0, 0.3],
+                  "grasp_height": 0.06, "approach_height": 0.12},
+        "table": {"top": 0.0, "x": [-0.5, 0.8], "y": [-0.6, 0.7], "margin": 0.005},
+    }
+    if walls:
+        data["walls"] = walls
+    return scene_from_dict(data, source="<test>")
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return Jaco(home=np.array(HOME))
+
+
+def ik(robot, position, rotation, q0):
+    q = np.array(q0, dtype=float)
+    for _ in range(200):
+        ee = robot.forward(q)
+        e = np.r_[ee.position - position, pin.log3(ee.rotation @ rotation.T)]
+        if np.linalg.norm(e) < 1e-10:
+            break
+        J = ee.jacobian
+        q -= np.linalg.solve(J.T @ J + 1e-8 * np.eye(6), J.T @ e)
+    return q
+
+
+def run(ctrl, action, q, world, max_steps=6000, on_step=None):
+    """Integrate q under the controller; returns final q, last result and per-step samples."""
+    robot = ctrl.robot
+    ctrl.begin(action, q, world)
+    samples = []
+    for k in range(max_steps):
+        if on_step:
+            on_step(k, world)
+        res = ctrl.step(q, world)
+        ee = robot.forward(q)
+        samples.append(dict(p=ee.position.copy(), approach=ee.approach.copy(), q=q.copy(), d=dict(res.distances)))
+        if res.done:
+            return q, res, samples
+        q = q + res.qdot * ctrl.params.period
+        if world.held:  # the held object hangs under the gripper
+            T = np.eye(4)
+            T[:3, 3] = robot.forward(q).position - [0, 0, ctrl.scene.robot.grasp_height - world.object_size / 2]
+            world.objects[world.held] = T
+    raise AssertionError(f"{action} did not stop within {max_steps} steps")
+
+
+def check_safe(robot, samples):
+    for s in samples:
+        for name, v in s["d"].items():
+            if not name.startswith("line"):
+                assert v >= -TOL, f"{name} = {v}"
+        assert robot.within_limits(s["q"])
+        assert np.arccos(np.clip(s["approach"] @ DOWN, -1, 1)) <= 0.1 + TOL
+
+
+def holding(scene, obj="cup"):
+    world = WorldState.initial(scene)
+    world.held = obj
+    return world
+
+
+@pytest.mark.parametrize("shape", ["square", "circle"])
+def test_relaxed_hold_reaches_the_target_inside_the_region_of_interest(robot, shape):
+    scene = small_scene(shape)
+    ctrl = MotionController(scene, robot)
+    world = holding(scene)
+    q0 = np.array(HOME)
+    start = robot.forward(q0).position.copy()
+    q, res, samples = run(ctrl, ExecutedAction(ActionKind.RELAXED_HOLD, "cup", "dst"), q0, world)
+    roi = ctrl.region_of_interest
+    assert isinstance(roi, PyramidTrunk if shape == "square" else ConeTrunk)
+    centre = np.array([0.05, 0.42, 0.0])
+    assert np.linalg.norm(start[:2] - centre[:2]) > 0.3  # started off to the side, above
+    assert res.status == "converged", res.message
+    p = samples[-1]["p"]
+    assert abs(p[2] - 0.06) <= 0.009  # on the target plane (grasp height over the table)
+    if shape == "square":
+        assert np.max(np.abs(p[:2] - centre[:2])) <= scene.target_side / 2
+    else:
+        assert np.linalg.norm(p[:2] - centre[:2]) <= scene.target_radius
+    assert all(roi.contains(s["p"], tol=TOL) for s in samples)
+    check_safe(robot, samples)
+    assert {"table", "cylinder:box", "robot_axis", "approach_cone"} <= set(res.distances)
+    assert ("square_1" in res.distances) == (shape == "square") and ("point_cone" in res.distances) == (shape == "circle")
+    assert "cylinder:cup" not in res.distances  # the held object has no cylinder
+
+
+def test_move_follows_the_centre_line_to_the_grasp_pose(robot):
+    scene = small_scene()
+    ctrl = MotionController(scene, robot)
+    world = WorldState.initial(scene)
+    above = np.array([0.35, 0.25, 0.08 + 0.12])
+    q0 = ik(robot, above, pointing_down(np.pi), np.array(HOME))
+    q, res, samples = run(ctrl, ExecutedAction(ActionKind.MOVE, "cup", "src"), q0, world)
+    assert res.status == "converged", res.message
+    lines = [s["d"]["line:cup"] for s in samples]
+    assert max(lines) <= 1e-3
+    assert samples[-1]["p"][2] == pytest.approx(0.06, abs=0.009)
+    assert "cylinder:cup" not in res.distances and "cylinder:box" in res.distances
+    check_safe(robot, samples)
+
+
+def test_a_whole_transfer_runs_through_table_4_1(robot):
+    scene = small_scene("circle")
+    ctrl = MotionController(scene, robot)
+    world = WorldState.initial(scene)
+    q = np.array(HOME)
+    for action in transfer_actions("cup", "src", "dst"):
+        q, res, samples = run(ctrl, action, q, world)
+        assert res.status == "converged", res.message
+        check_safe(robot, samples)
+        if action.kind is ActionKind.GRASP:
+            world.held = "cup"
+        elif action.kind is ActionKind.PLACE:
+            world.held = None
+            world.objects["cup"][2, 3] = world.object_size / 2  # released onto the table
+    placed = world.objects["cup"][:3, 3]
+    assert np.linalg.norm(placed[:2] - [0.05, 0.42]) <= scene.target_radius
+    assert samples[-1]["p"][2] == pytest.approx(0.08 + 0.12, abs=0.009)
+
+
+def test_the_controller_follows_a_region_that_moves(robot):
+    scene = small_scene()
+    ctrl = MotionController(scene, robot)
+    world = holding(scene)
+
+    def shift(k, w):
+        if k == 60:
+            w.regions["dst"] = np.array([0.12, 0.45, 0.0])
+
+    q, res, samples = run(ctrl, ExecutedAction(ActionKind.RELAXED_HOLD, "cup", "dst"), np.array(HOME), world, on_step=shift)
+    assert res.status == "converged", res.message
+    assert np.max(np.abs(samples[-1]["p"][:2] - [0.12, 0.45])) <= scene.target_side / 2
+    assert np.allclose(ctrl.region_of_interest.center[:2], [0.12, 0.45])
+
+
+def test_target_behind_a_wall_stalls_with_a_reason(robot):
+    wall = {"w": {"center": [-0.06, 0.0, 0.4], "size": [0.02, 1.2, 0.8], "normal": [1.0, 0.0, 0.0], "margin": 0.02}}
+    scene = small_scene(dst=(-0.3, 0.35), walls=wall)
+    ctrl = MotionController(scene, robot, params=ControllerParams(max_steps=4000))
+    world = holding(scene)
+    q, res, samples = run(ctrl, ExecutedAction(ActionKind.RELAXED_HOLD, "cup", "dst"), np.array(HOME), world)
+    assert res.status == "stalled"
+    assert "stalled at task error" in res.message and "relaxed hold cup @ dst" in res.message
+    assert "w (" in res.message  # names the wall it is pressed against
+    assert len(samples) < 4000
+    check_safe(robot, samples)
+
+
+def test_gripper_actions_do_not_move_the_arm(robot):
+    scene = small_scene()
+    ctrl = MotionController(scene, robot)
+    world = WorldState.initial(scene)
+    for kind in (ActionKind.GRASP, ActionKind.PLACE):
+        ctrl.begin(ExecutedAction(kind, "cup", "src"), np.array(HOME), world)
+        res = ctrl.step(np.array(HOME), world)
+        assert res.status == "converged" and np.all(res.qdot == 0) and "gripper" in res.message
+
+
+def test_daqp_gives_the_same_motion(robot):
+    scene = small_scene()
+    world = holding(scene)
+    action = ExecutedAction(ActionKind.RELAXED_HOLD, "cup", "dst")
+    ends = []
+    for solver in ("osqp", "daqp"):
+        ctrl = MotionController(scene, robot, params=ControllerParams(solver=solver))
+        q, res, samples = run(ctrl, action, np.array(HOME), holding(scene))
+        assert res.status == "converged"
+        ends.append(samples[-1]["p"])
+    assert np.allclose(ends[0], ends[1], atol=5e-3)
+
+
+def test_table_4_1_covers_every_action():
+    assert set(TABLE_4_1) == set(ActionKind)
+    for kind, spec in TABLE_4_1.items():
+        assert (spec.objective is None) == kind.is_gripper
+    assert TABLE_4_1[ActionKind.RELAXED_HOLD].objective == "plane"
+
+
+def test_bad_input_gets_a_clear_message(robot):
+    scene = small_scene()
+    ctrl = MotionController(scene, robot)
+    world = WorldState.initial(scene)
+    with pytest.raises(ControlError, match="no object 'mug'"):
+        ctrl.begin(ExecutedAction(ActionKind.PRE_MOVE, "mug", "src"), np.array(HOME), world)
+    with pytest.raises(ControlError, match="no region 'attic'"):
+        ctrl.begin(ExecutedAction(ActionKind.RELAXED_HOLD, "cup", "attic"), np.array(HOME), world)
+    with pytest.raises(ControlError, match="before begin"):
+        MotionController(scene, robot).step(np.array(HOME), world)
+    import dataclasses
+
+    with pytest.raises(ControlError, match="no robot/table geometry"):
+        MotionController(dataclasses.replace(scene, robot=None), robot)
