@@ -121,6 +121,7 @@ class ObjectCylinders:
         self.eta_line = float(eta_line)
         self.eta_plane = float(eta_plane)
         self.values = np.zeros(self.n_rows)
+        self._g = np.zeros(3)
         self.on_line = np.zeros(self.n_rows, dtype=bool)  # which row each object used at the last write
         self.set_bases(self.bases.copy())
 
@@ -138,7 +139,8 @@ class ObjectCylinders:
 
     def write(self, ee, A, lower, upper):
         px, py, pz = ee.position.tolist()
-        Jx, Jy, Jz = ee.jacobian[0], ee.jacobian[1], ee.jacobian[2]
+        Jp = ee.jacobian[:3]
+        g = self._g
         R, R2, values = self.radius, self.radius**2, self.values
         for i, (bx, by, cut) in enumerate(self._geom):  # k is small: scalar arithmetic beats numpy here
             rx, ry = px - bx, py - by  # offset from the vertical centre line
@@ -147,12 +149,12 @@ class ObjectCylinders:
             row = A[i]
             self.on_line[i] = radial >= vertical
             if radial >= vertical:  # cylinder row: -J_{p,l} qdot <= eta_l (D - R^2), J_{p,l} = 2 r^T J_p
-                np.multiply(Jx, -2.0 * rx, out=row)
-                row -= (2.0 * ry) * Jy
+                g[0], g[1] = -2.0 * rx, -2.0 * ry
+                np.dot(g, Jp, out=row)
                 upper[i] = self.eta_line * (D - R2)
                 values[i] = radial
             else:  # cut-plane row: -J_{p,n_pi} qdot <= eta_pi d_{p,n_pi}
-                np.negative(Jz, out=row)
+                np.negative(Jp[2], out=row)
                 upper[i] = self.eta_plane * vertical
                 values[i] = vertical
         lower[:] = -INF
@@ -168,6 +170,7 @@ class RobotAxisCylinder:
         self.labels = ("robot_axis",)
         self.base = np.asarray(base, dtype=float).reshape(3).copy()
         self._bx, self._by = float(self.base[0]), float(self.base[1])
+        self._g = np.zeros(3)
         self.radius = float(radius)
         self.eta = float(eta)
         self.values = np.zeros(1)
@@ -181,9 +184,9 @@ class RobotAxisCylinder:
         rx, ry = px - self._bx, py - self._by
         D = rx * rx + ry * ry
         self.values[0] = math.sqrt(D) - self.radius
-        row = A[0]
-        np.multiply(ee.jacobian[0], -2.0 * rx, out=row)  # -J_{p,l_z} = -2 r^T J_p
-        row -= (2.0 * ry) * ee.jacobian[1]
+        g = self._g
+        g[0], g[1] = -2.0 * rx, -2.0 * ry
+        np.dot(g, ee.jacobian[:3], out=A[0])  # -J_{p,l_z} = -2 r^T J_p
         upper[0] = self.eta * (D - self.radius**2)
         lower[0] = -INF
 
@@ -254,6 +257,7 @@ class ApproachCone:
         self.d_safe = 2.0 - 2.0 * np.cos(self.angle)
         self.values = np.zeros(1)
         self._t = tuple(self.axis.tolist())
+        self._g = np.zeros(3)
 
     @property
     def geometry(self) -> tuple[np.ndarray, float]:
@@ -265,11 +269,9 @@ class ApproachCone:
         c = ax * tx + ay * ty + az * tz
         self.values[0] = self.angle - math.acos(min(1.0, max(-1.0, c)))
         # J_D = -2 (a x t)^T J_w
-        Jw = ee.jacobian
-        row = A[0]
-        np.multiply(Jw[3], -2.0 * (ay * tz - az * ty), out=row)
-        row -= (2.0 * (az * tx - ax * tz)) * Jw[4]
-        row -= (2.0 * (ax * ty - ay * tx)) * Jw[5]
+        g = self._g
+        g[0], g[1], g[2] = -2.0 * (ay * tz - az * ty), -2.0 * (az * tx - ax * tz), -2.0 * (ax * ty - ay * tx)
+        np.dot(g, ee.jacobian[3:], out=A[0])
         upper[0] = self.eta * (self.d_safe - (2.0 - 2.0 * c))
         lower[0] = -INF
 
@@ -305,6 +307,7 @@ class PointCone:
         self._tan = trunk.tan_phi
         self._anchor = trunk.anchor
         self._nt = tuple(self._n.tolist())
+        self._g = np.zeros(3)
         self._ct = tuple(self._c.tolist())
         self._c_height = float(self._n @ self._c) - self._d  # height of the axis point (0: on the plane)
 
@@ -323,11 +326,9 @@ class PointCone:
         R1 = self._r + self._tan * (h_c - self._anchor)  # R' (eq. 4.16)
         self.values[0] = R1 - math.sqrt(D2)
         k = 2.0 * self._tan * R1  # 2 tan^2(phi) (h + h_c)
-        J = ee.jacobian
-        row = A[0]  # J_cone,p = 2 u^T J_p - k n^T J_p (eq. 4.23)
-        np.multiply(J[0], 2.0 * ux - k * nx, out=row)
-        row += (2.0 * uy - k * ny) * J[1]
-        row += (2.0 * uz - k * nz) * J[2]
+        g = self._g  # J_cone,p = (2 u - k n)^T J_p (eq. 4.23)
+        g[0], g[1], g[2] = 2.0 * ux - k * nx, 2.0 * uy - k * ny, 2.0 * uz - k * nz
+        np.dot(g, ee.jacobian[:3], out=A[0])
         upper[0] = self.eta * (R1 * R1 - D2)  # eta_l D~_l (eqs. 4.17, 4.23)
         lower[0] = -INF
 

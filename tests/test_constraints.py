@@ -172,3 +172,34 @@ def test_qp_relaxes_zero_rows_that_exclude_zero():
 def test_unknown_solver_is_refused():
     with pytest.raises(ValueError, match="unknown QP solver"):
         ControlQP(1, solver="gurobi")
+
+
+def test_objective_jacobians_match_finite_differences(robot):
+    from core.objectives import PlaneDistanceObjective, PoseObjective
+
+    h = 1e-6
+    for _ in range(10):
+        q = robot.random_configuration(RNG)
+        ee = robot.forward(q)
+        plane = PlaneDistanceObjective(Plane(np.array([0.0, 0.6, 0.8]), 0.1))
+        # a pose target close to the current pose, where d/dt log(R R_d^T) = w to first order
+        pose = PoseObjective(ee.position + [0.1, 0.0, -0.05], ee.rotation @ pin_exp([1e-4, -2e-4, 1e-4]))
+        for obj, atol in ((plane, 1e-6), (pose, 1e-3)):
+            err, J = obj.evaluate(robot.forward(q))
+            J = J.copy()
+            fd = np.zeros_like(J)
+            for i in range(6):
+                dq = np.zeros(6)
+                dq[i] = h
+                up = obj.evaluate(robot.forward(q + dq))[0].copy()
+                down = obj.evaluate(robot.forward(q - dq))[0].copy()
+                fd[:, i] = (up - down) / (2 * h)
+            assert np.allclose(J, fd, atol=atol)
+            if obj is pose:
+                assert np.allclose(J[:3], fd[:3], atol=1e-6)  # the position part is exact
+
+
+def pin_exp(w):
+    import pinocchio as pin
+
+    return pin.exp3(np.asarray(w, dtype=float))
