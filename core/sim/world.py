@@ -6,8 +6,9 @@ controller's Pinocchio model reads: its ``.dae`` meshes are converted once into 
 
 * the two finger joints, fixed in the URDF, become actuated hinges (armature and damping keep the
   10 g finger links stable); each distal tip stays rigid on its proximal link;
-* the finger collision meshes are replaced by boxes fitted to each finger mesh (its bounding box in
-  the link frame), a far better gripper than the meshes' convex hulls;
+* the finger collision meshes are replaced by one box per finger tip, fitted to the inner face of the
+  tip mesh (a far better gripper than the meshes' convex hulls); the proximal finger links do not
+  collide;
 * arm links collide with the manipulated objects only, never with each other or the table;
 * each arm joint gets a position servo and a velocity servo (``tau = kp (q_ref - q) + kv (qdot_ref -
   qdot)``) so the arm tracks the integrated controller velocities; every robot body is gravity
@@ -36,6 +37,7 @@ ARM_JOINTS = tuple(f"j2s6s200_joint_{i}" for i in range(1, 7))
 FINGER_LINKS = ("j2s6s200_link_finger_1", "j2s6s200_link_finger_2")
 FINGER_TIPS = ("j2s6s200_link_finger_tip_1", "j2s6s200_link_finger_tip_2")
 FINGER_JOINTS = ("j2s6s200_joint_finger_1", "j2s6s200_joint_finger_2")
+TIP_JOINTS = ("j2s6s200_joint_finger_tip_1", "j2s6s200_joint_finger_tip_2")
 ROBOT_ROOT = "base"
 HAND_LINK = "j2s6s200_link_6"
 EE_BODY = "j2s6s200_end_effector"
@@ -77,10 +79,15 @@ class SimConfig:
     finger_damping: float = 0.05
     finger_open: float = 0.0
     finger_closed: float = 1.51
+    tip_coupling: float = 0.6
+    """Tip flexion per radian of finger closing (the underactuated distal joint)."""
+    pad_thickness: float = 0.006
+    """Depth of the box fitted to the inner face of each finger tip (m)."""
     finger_friction: tuple[float, float, float] = (1.5, 0.02, 0.001)
     object_friction: tuple[float, float, float] = (1.0, 0.01, 0.0005)
     object_mass: float = 0.15
-    contact_solref: tuple[float, float] = (0.01, 1.0)
+    contact_solref: tuple[float, float] = (0.005, 1.0)
+    pad_solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
     impratio: float = 10.0
     noslip_iterations: int = 5
     """MuJoCo's no-slip solver passes: removes the creep of soft frictional contacts in a grasp."""
@@ -104,9 +111,15 @@ def _urdf_spec() -> tuple[mujoco.MjSpec, str]:
     return mujoco.MjSpec.from_string(text), str(mesh_dir)
 
 
-def _finger_box(mesh_file: str) -> tuple[np.ndarray, np.ndarray]:
-    """Centre and half sizes of the bounding box of a finger mesh, in its link frame."""
+def _tip_pad(mesh_file: str, thickness: float) -> tuple[np.ndarray, np.ndarray]:
+    """Centre and half sizes of a finger-tip pad, in the tip link frame.
+
+    The pad is the inner slab (``thickness`` deep) of the tip mesh's bounding box: the whole length
+    (x) and width (z) of the tip, on its +y side, which faces the other finger (the URDF's finger
+    frames have y pointing towards the palm centre).
+    """
     lo, hi = trimesh.load(mesh_file, force="mesh").bounds
+    lo = np.array([lo[0], hi[1] - thickness, lo[2]])
     return (lo + hi) / 2, (hi - lo) / 2
 
 
@@ -136,21 +149,22 @@ def _edit_robot(spec: mujoco.MjSpec, scene: Scene, config: SimConfig, mesh_dir: 
     root = spec.body(ROBOT_ROOT)
     root.pos = scene.robot.base
     root.quat = _quat_yaw(scene.robot.yaw)
-    finger_bodies = set(FINGER_LINKS) | set(FINGER_TIPS)
     for body in spec.bodies:
         if body.name == "world":
             continue
         body.gravcomp = 1.0
         collision = [g for g in body.geoms if g.contype or g.conaffinity]
-        if body.name in finger_bodies:
+        if body.name in FINGER_LINKS:
+            for g in collision:  # the proximal links only carry the tips: no contacts
+                spec.delete(g)
+        elif body.name in FINGER_TIPS:
             for g in collision:
-                mesh = spec.mesh(g.meshname)
-                centre, half = _finger_box(f"{mesh_dir}/{mesh.file}")
+                centre, half = _tip_pad(f"{mesh_dir}/{spec.mesh(g.meshname).file}", config.pad_thickness)
                 spec.delete(g)
                 pad = body.add_geom(
                     name=f"{body.name}_pad", type=mujoco.mjtGeom.mjGEOM_BOX, pos=centre, size=half,
                     friction=config.finger_friction, condim=4, solref=config.contact_solref,
-                    rgba=[0.8, 0.2, 0.8, 0.3], group=3, density=0.0,
+                    solimp=config.pad_solimp, rgba=[0.8, 0.2, 0.8, 0.4], group=3, density=0.0,
                 )
                 pad.contype, pad.conaffinity = _COLLIDES["finger"]
         else:
@@ -167,6 +181,17 @@ def _edit_robot(spec: mujoco.MjSpec, scene: Scene, config: SimConfig, mesh_dir: 
         act.set_to_position(kp=config.finger_kp)
         act.forcelimited = True
         act.forcerange = [-config.finger_force, config.finger_force]
+    # Each tip flexes with its finger (the Jaco's fingers are underactuated): the tip turns
+    # ``tip_coupling`` times the proximal angle, so it closes flat on a cuboid face.
+    for tip_joint, tip, joint in zip(TIP_JOINTS, FINGER_TIPS, FINGER_JOINTS):
+        spec.body(tip).add_joint(
+            name=tip_joint, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1], range=[0.0, 2.0],
+            armature=config.finger_armature, damping=[config.finger_damping, 0.0, 0.0],
+        )
+        eq = spec.add_equality(
+            name=f"{tip_joint}_coupling", type=mujoco.mjtEq.mjEQ_JOINT, name1=tip_joint, name2=joint, solref=[0.005, 1.0],
+        )
+        eq.data = np.r_[0.0, config.tip_coupling, np.zeros(8), 1.0, 0.0]
     # The two fingers move as one (a symmetric gripper): without the coupling the pinched cuboid and
     # both torque-saturated fingers could drift sideways together under any lateral load.
     spec.add_equality(
@@ -290,9 +315,7 @@ class SimWorld:
             object_body={o: m.body(o).id for o in scene.object_names},
             object_geom={o: m.geom(f"{o}_box").id for o in scene.object_names},
             region_mocap={loc.name: m.body_mocapid[m.body(f"region_{loc.name}").id] for loc in scene.locations},
-            finger_geoms=tuple(
-                tuple(m.geom(f"{b}_pad").id for b in (link, tip)) for link, tip in zip(FINGER_LINKS, FINGER_TIPS)
-            ),
+            finger_geoms=tuple((m.geom(f"{tip}_pad").id,) for tip in FINGER_TIPS),
             ee_site=m.site(EE_SITE).id,
             table_geom=m.geom("table").id,
             hand_body=m.body(HAND_LINK).id,
