@@ -25,13 +25,25 @@ BIG = 1e30  # both solvers treat |bound| >= 1e30 as infinite
 ZERO_ROW = 1e-12  # squared row norm below which a row is treated as zero
 ACCEPT_VIOLATION = 1e-3  # an OSQP iterate at the iteration limit is used if no bound is violated by more
 OSQP_SETTINGS = dict(
-    verbose=False, eps_abs=1e-4, eps_rel=1e-4, polishing=True, warm_starting=True, max_iter=20_000,
+    verbose=False, eps_abs=1e-4, eps_rel=1e-4, polishing=True, warm_starting=True, max_iter=4000,
     adaptive_rho=False,
 )
 """Tolerances 1e-4 plus polishing: the polished solution is exact where the active set is clear, and
 the ADMM iterate otherwise violates a row by well under 1 mm/s. A fixed rho converged on every QP of
 recorded closed-loop runs where adaptive rho sometimes hit the iteration limit (the relaxed hold's
-cost is flat, lambda = 0.001, and its optimum often sits on a vertex of several constraints)."""
+cost is flat, lambda = 0.001, and its optimum often sits on a vertex of several constraints). The
+iteration limit keeps a solve within the 5 ms period (~1-2 us per iteration); in recorded runs 99.9 %
+of the warm-started solves needed fewer than 2000 iterations. An iterate at the limit that violates a
+bound by more than ACCEPT_VIOLATION is finished by DAQP if it is installed (counted in
+``ControlQP.fallbacks``), else reported as ``solver_error``."""
+
+
+def _has_daqp() -> bool:
+    try:
+        import daqp  # noqa: F401
+    except ImportError:
+        return False
+    return True
 
 
 @dataclass
@@ -68,6 +80,7 @@ class ControlQP:
         self._triu = (rows, cols)  # CSC order of the upper triangle of H
         self._osqp = None
         self._x = np.zeros(n)
+        self.fallbacks = 0  # OSQP solves finished by DAQP
 
     # ---- assembly ------------------------------------------------------------------------------
     def _sanitise(self) -> None:
@@ -130,8 +143,16 @@ class ControlQP:
             self._x[:] = x
             note = {1: "", 2: "solved inaccurately", 7: "iteration limit, feasible within tolerance"}[status]
             return QPResult(self._x.copy(), "solved", note, int(info.iter))
-        kind = "infeasible" if status in (3, 4) else "solver_error"
-        return QPResult(np.zeros(self.n), kind, f"OSQP: {info.status}", int(info.iter))
+        if status in (3, 4):
+            return QPResult(np.zeros(self.n), "infeasible", f"OSQP: {info.status}", int(info.iter))
+        if status == 7 and _has_daqp():  # rare ADMM stall on a degenerate vertex: finish with the active-set solver
+            self.fallbacks += 1
+            res = self._solve_daqp()
+            if res.status == "solved":
+                self._osqp.warm_start(x=res.x)
+                res.message = f"OSQP stopped at its iteration limit ({info.iter}); solved with DAQP"
+            return res
+        return QPResult(np.zeros(self.n), "solver_error", f"OSQP: {info.status}", int(info.iter))
 
     def violation(self, x: np.ndarray) -> float:
         """Largest bound violation of ``x`` (0 when feasible)."""

@@ -203,3 +203,19 @@ def pin_exp(w):
     import pinocchio as pin
 
     return pin.exp3(np.asarray(w, dtype=float))
+
+
+def test_osqp_stopping_at_its_iteration_limit_is_finished_by_daqp(monkeypatch):
+    import core.qp as qpmod
+
+    monkeypatch.setitem(qpmod.OSQP_SETTINGS, "max_iter", 1)
+    monkeypatch.setitem(qpmod.OSQP_SETTINGS, "polishing", False)
+    qp = ControlQP(1)
+    qp.H[:] = np.diag([1.0, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3])
+    qp.g[:] = -np.arange(1.0, 7.0)
+    qp.box_lo[:], qp.box_hi[:] = -0.5, 0.5
+    qp.W[0] = 1.0
+    qp.lower[0], qp.upper[0] = -INF, 0.1
+    res = qp.solve()
+    assert res.status == "solved" and qp.fallbacks == 1 and "DAQP" in res.message
+    assert qp.violation(res.x) < 1e-6

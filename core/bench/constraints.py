@@ -50,7 +50,8 @@ def _time_constraint(robot: Jaco, constraint, qs: np.ndarray, with_kinematics: b
     return float(np.median(times) * 1e3)
 
 
-def _time_step(scene, robot: Jaco, solver: str, max_steps: int = 1500) -> tuple[float, int, str]:
+def _time_step(scene, robot: Jaco, solver: str, max_steps: int = 1500) -> tuple[float, int, str, float, int]:
+    """Median and 99th percentile (ms) of the relaxed hold's steps, QP rows, how it ended, DAQP fallbacks."""
     world = WorldState.initial(scene)
     world.held = "meat"
     ctrl = MotionController(scene, robot, params=ControllerParams(solver=solver))
@@ -73,7 +74,8 @@ def _time_step(scene, robot: Jaco, solver: str, max_steps: int = 1500) -> tuple[
         if res.done:
             break
         q = q + res.qdot * ctrl.params.period
-    return float(np.median(times) * 1e3), rows, res.status
+    t = np.asarray(times) * 1e3
+    return float(np.median(t)), rows, res.status, float(np.percentile(t, 99)), ctrl._qp.fallbacks
 
 
 def measure(samples: int = 10_000, runs: int = 3, seed: int = 0) -> dict:
@@ -100,9 +102,9 @@ def measure(samples: int = 10_000, runs: int = 3, seed: int = 0) -> dict:
                 c.write(ee, A[i : i + 1], lo[i : i + 1], hi[i : i + 1])
 
     out = {k: [] for k in ("point_cone", "planes", "planes_separate", "point_cone_rows_only", "planes_rows_only",
-                           "fk", "step_osqp", "step_daqp")}
+                           "fk", "step_osqp", "step_daqp", "p99_osqp", "p99_daqp")}
     rows = 0
-    status = {}
+    status, fallbacks = {}, 0
     for _ in range(runs):
         out["point_cone"].append(_time_constraint(robot, cone, qs))
         out["planes"].append(_time_constraint(robot, planes, qs))
@@ -116,11 +118,14 @@ def measure(samples: int = 10_000, runs: int = 3, seed: int = 0) -> dict:
             t[i] = time.perf_counter() - t0
         out["fk"].append(float(np.median(t) * 1e3))
         for solver in ("osqp", "daqp"):
-            ms, rows, status[solver] = _time_step(scene, robot, solver)
+            ms, rows, status[solver], p99, fb = _time_step(scene, robot, solver)
             out[f"step_{solver}"].append(ms)
+            out[f"p99_{solver}"].append(p99)
+            fallbacks += fb
     med = {k: float(np.median(v)) for k, v in out.items()}
     med["step_rows"] = rows
     med["step_status"] = status
+    med["fallbacks"] = fallbacks
     return med
 
 
@@ -148,5 +153,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'four plane rows alone (vectorised)':42s}{m['planes_rows_only']:10.4f}")
     print(f"four planes / point-cone: {ratio:.2f}x here, {THESIS_MS['planes'] / THESIS_MS['point_cone']:.2f}x in the thesis")
     print(f"full relaxed-hold step ({m['step_rows']} QP rows incl. 6 joint bounds), median over a closed-loop run:")
-    print(f"  OSQP {m['step_osqp']:.4f} ms   DAQP {m['step_daqp']:.4f} ms   (runs ended: {m['step_status']})")
+    print(f"  OSQP {m['step_osqp']:.4f} ms (99th percentile {m['p99_osqp']:.3f})   "
+          f"DAQP {m['step_daqp']:.4f} ms (99th percentile {m['p99_daqp']:.3f})")
+    print(f"  runs ended: {m['step_status']}; OSQP solves finished by DAQP: {m['fallbacks']}")
     return 0
