@@ -37,6 +37,7 @@ import numpy as np
 
 from core.actions import WorldState
 from core.controller import ControlError, MotionController, StepResult
+from core.geometry import PyramidTrunk
 from core.robot import DOWN, Jaco
 from core.scene import INTER, Scene
 from core.sim.world import SimWorld
@@ -179,6 +180,23 @@ def region_of(scene: Scene, world: SimWorld, name: str) -> str | None:
     return None
 
 
+def region_event(roi, time: float, action_index: int) -> dict:
+    """A trace event describing the region of interest (§5.4) the controller set up."""
+    event = {
+        "time": float(time),
+        "kind": "region_of_interest",
+        "action_index": int(action_index),
+        "center": [float(x) for x in roi.center],
+        "plane_offset": float(roi.target_plane.offset),
+        "anchor": float(roi.anchor),
+    }
+    if isinstance(roi, PyramidTrunk):
+        event.update(shape="square", side=float(roi.side), slope=float(roi.slope), yaw=float(roi.yaw))
+    else:
+        event.update(shape="circle", radius=float(roi.radius), tan_phi=float(roi.tan_phi))
+    return event
+
+
 class Executor:
     """Runs ``actions`` (a plan's :class:`~core.steps.ExecutedAction` list) on a :class:`SimWorld`.
 
@@ -217,6 +235,7 @@ class Executor:
         self._grip_rel: np.ndarray | None = None
         self._lost_since: float | None = None
         self._touch_since: float | None = None
+        self._roi = None
         self._wall = 0.0
         self.trace = Trace(meta=self._meta(meta or {})) if record else None
 
@@ -348,6 +367,7 @@ class Executor:
             self.controller.begin(action, self.world.q, self.world_state())
         except (ControlError, KeyError, ValueError) as exc:
             return self._fail("setup_error", str(exc))
+        self._roi = None
         return None
 
     def _gripper_step(self, action: ExecutedAction) -> StepReport:
@@ -380,6 +400,10 @@ class Executor:
         q = self.world.q
         res = self.controller.step(q, self.world_state())
         self.last = res
+        if self.controller.region_of_interest is not self._roi:
+            self._roi = self.controller.region_of_interest
+            if self.trace is not None and self._roi is not None:
+                self.trace.events.append(region_event(self._roi, self.world.time, self.index))
         self._sample(res.distances, q)
         rec = self.records[-1]
         rec.steps += 1

@@ -19,6 +19,13 @@ from pathlib import Path
 import numpy as np
 
 FORMATS = (".npz", ".jsonl")
+ANGULAR = ("approach_cone",)
+"""Constraint labels whose signed value is an angle (rad); all others are distances (m)."""
+
+
+def unit_of(label: str) -> str:
+    """``"rad"`` for angular constraint values, ``"m"`` for distances."""
+    return "rad" if label in ANGULAR else "m"
 
 
 class TraceError(ValueError):
@@ -34,7 +41,8 @@ class Trace:
     ``actions`` (list of action dicts), ``joint_lower``/``joint_upper``, ``cone_limit`` (rad),
     ``regions`` (location -> label, shape, size, colour), ``planes`` ({name: [nx, ny, nz, offset]})."""
     events: list = field(default_factory=list)
-    """``{"time", "kind": "grasp"|"place", "object", "action_index"}``."""
+    """``{"time", "kind": "grasp"|"place", "object", "action_index"}`` and
+    ``{"time", "kind": "region_of_interest", "action_index", "shape", "center", ...}``."""
     _rows: list = field(default_factory=list, repr=False)
     _arrays: dict | None = field(default=None, repr=False)
 

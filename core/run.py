@@ -1,0 +1,181 @@
+"""Command line: plan a task and execute it headless in MuJoCo.
+
+    python -m core.run --scene assistive [--regions square|circle] [--json] [--trace FILE] FORMULA
+
+Plans with :func:`core.planner.plan_task`, then runs the plan's actions in closed loop
+(:class:`core.executor.Executor`). ``--json`` prints one object::
+
+    {"satisfiable", "executed", "failure", "final_objects": {name: {"position", "location"}},
+     "regions": {location: {"label", "center", "shape", "size"}}, "min_signed_distance": {constraint: m},
+     "sim_seconds", "wall_seconds", ...}
+
+``--trace FILE`` (``.npz`` or ``.jsonl``) saves the per-step trace for ``python -m core.report``.
+
+Exit status: 0 when the plan ran to the end, 1 when there is no plan or the execution failed (the
+report names the action and why), 2 on invalid input (message on stderr, no traceback), 3 when the
+planning time budget ran out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from core.executor import ExecutionConfig, Executor
+from core.ltl import TaskError
+from core.planner import plan_task
+from core.scene import REGION_SHAPES, SceneError, load_scene
+from core.trace import FORMATS, TraceError, unit_of
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_TIMEOUT = 0, 1, 2, 3
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):
+        self.print_usage(sys.stderr)
+        print(f"error: {message}", file=sys.stderr)
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog="python -m core.run",
+        description="Plan a pick-and-place task from a co-safe LTL formula and execute it in MuJoCo (headless).",
+        epilog="example: python -m core.run --scene assistive --regions circle --trace out/task1.npz "
+        "'F(meat.heat & salad.pers & X F meat.pers)'",
+    )
+    p.add_argument("formula", metavar="FORMULA", help="co-safe LTL in Spot's syntax over object.label propositions")
+    p.add_argument("--scene", default="assistive", help="a scene name in scenes/ or a path to a .toml (default: assistive)")
+    p.add_argument("--regions", choices=REGION_SHAPES, default=None, help="region shape (default: the scene file's)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a readable report")
+    p.add_argument("--trace", metavar="FILE", default=None, help="save the per-step trace (.npz or .jsonl)")
+    p.add_argument("--prune", action="store_true", help="prune impossible automaton edges before planning (§7.2)")
+    p.add_argument("--time-budget", type=float, default=10.0, metavar="SECONDS", help="planning time budget (default: 10)")
+    p.add_argument(
+        "--action-time-limit", type=float, default=ExecutionConfig.action_time_limit, metavar="SECONDS",
+        help=f"simulated seconds each action may take (default: {ExecutionConfig.action_time_limit:g})",
+    )
+    return p
+
+
+def run(scene, formula: str, prune: bool = False, time_budget: float = 10.0, config: ExecutionConfig = ExecutionConfig()):
+    """Plan ``formula`` in ``scene`` and execute the plan; returns (planning result, execution result or None)."""
+    result = plan_task(scene, formula, prune=prune, time_budget=time_budget)
+    if result.plan is None:
+        return result, None
+    executor = Executor(scene, result.plan.actions, config=config, meta={"formula": formula})
+    return result, executor.run()
+
+
+def report_json(scene, planning, execution, wall_seconds: float) -> dict:
+    """The ``--json`` object (see the module docstring)."""
+    out = {
+        "formula": planning.formula,
+        "satisfiable": planning.satisfiable,
+        "executed": bool(execution is not None and execution.executed),
+        "failure": None,
+        "transfers": [t.to_json() for t in planning.plan.transfers] if planning.plan is not None else [],
+        "actions": len(planning.plan.actions) if planning.plan is not None else 0,
+        "actions_executed": 0,
+        "final_objects": {},
+        "regions": {},
+        "min_signed_distance": {},
+        "sim_seconds": 0.0,
+        "wall_seconds": wall_seconds,
+        "planning_seconds": planning.stats.get("seconds"),
+    }
+    if execution is None:
+        out["failure"] = {"reason": planning.status, "message": f"no plan: {planning.reason}"}
+        out["final_objects"] = {
+            o.name: {"position": [*scene.location(o.initial).center[:2].tolist(), scene.table_top + scene.object_size / 2],
+                     "location": o.initial}
+            for o in scene.objects
+        }
+        out["regions"] = {
+            loc.name: {"label": loc.label, "center": loc.center.tolist(), "shape": scene.region_shape, "size": scene.region_size}
+            for loc in scene.locations
+        }
+        return out
+    out["failure"] = execution.failure.to_json() if execution.failure is not None else None
+    out["actions_executed"] = sum(1 for r in execution.records if r.status == "done")
+    out["final_objects"] = execution.final_objects
+    out["regions"] = execution.regions
+    out["min_signed_distance"] = execution.min_signed_distance
+    out["sim_seconds"] = execution.sim_seconds
+    out["execution_wall_seconds"] = execution.wall_seconds
+    return out
+
+
+def _readable(report: dict) -> str:
+    lines = [f"formula:  {report['formula']}"]
+    if not report["satisfiable"]:
+        lines.append(report["failure"]["message"])
+        return "\n".join(lines)
+    lines.append(f"plan:     {len(report['transfers'])} transfers, {report['actions']} actions")
+    for i, t in enumerate(report["transfers"], 1):
+        lines.append(f"  {i}. {t['object']}: {t['from']} -> {t['to']}")
+    status = "ran to the end" if report["executed"] else "FAILED"
+    lines.append(
+        f"executed: {status}: {report['actions_executed']}/{report['actions']} actions, "
+        f"{report['sim_seconds']:.1f} s simulated in {report['wall_seconds']:.1f} s"
+    )
+    if report["failure"] is not None:
+        lines.append(f"failure:  {report['failure']['message']}")
+    lines.append("objects:")
+    for name, o in report["final_objects"].items():
+        x, y, z = o["position"]
+        lines.append(f"  {name:8s} at ({x:+.3f}, {y:+.3f}, {z:+.3f})  in {o['location'] or '(no region)'}")
+    worst = sorted(report["min_signed_distance"].items(), key=lambda kv: kv[1])[:4]
+    if worst:
+        lines.append("closest constraints: " + ", ".join(
+            f"{k} {v * 1000:+.1f} {'mrad' if unit_of(k) == 'rad' else 'mm'}" for k, v in worst))
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.trace is not None and Path(args.trace).suffix not in FORMATS:
+        print(f"error: --trace {args.trace}: use a {' or '.join(FORMATS)} file name", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.action_time_limit <= 0:
+        print("error: --action-time-limit must be positive", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    t0 = time.perf_counter()
+    try:
+        scene = load_scene(args.scene, regions=args.regions)
+        if not scene.has_geometry:
+            print(f"error: scene {scene.name!r} has no geometry ([robot], [table], location centres): it can be planned "
+                  "(python -m core.plan) but not executed", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        config = replace(ExecutionConfig(), action_time_limit=args.action_time_limit)
+        planning, execution = run(scene, args.formula, args.prune, args.time_budget, config)
+    except TaskError as e:
+        print(f"error: invalid formula: {e.message}", file=sys.stderr)
+        pointer = e.pointer(args.formula)
+        if pointer:
+            print(pointer, file=sys.stderr)
+        if e.hint:
+            print(f"hint: {e.hint}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except SceneError as e:
+        print(f"error: invalid scene: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    report = report_json(scene, planning, execution, time.perf_counter() - t0)
+    if execution is not None and args.trace is not None:
+        try:
+            execution.trace.save(args.trace)
+        except (TraceError, OSError) as e:
+            print(f"error: cannot write the trace: {e}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    print(json.dumps(report, indent=2) if args.json else _readable(report))
+    if execution is None:
+        return EXIT_TIMEOUT if planning.status == "timeout" else EXIT_FAILED
+    return EXIT_OK if execution.executed else EXIT_FAILED
+
+
+if __name__ == "__main__":
+    sys.exit(main())
