@@ -141,6 +141,10 @@ def test_a_whole_transfer_runs_through_table_4_1(robot):
         q, res, samples = run(ctrl, action, q, world)
         assert res.status == "converged", res.message
         check_safe(robot, samples)
+        if action.kind is ActionKind.MOVE:
+            # the pre-move stops within its error norm, a few mm off the line; the line pulls back well before the grasp
+            line = [s["d"]["line:cup"] for s in samples]
+            assert line[0] < 0.01 and max(line[len(line) // 2:]) <= 1e-3
         if action.kind is ActionKind.GRASP:
             world.held = "cup"
         elif action.kind is ActionKind.PLACE:
@@ -177,6 +181,31 @@ def test_target_behind_a_wall_stalls_with_a_reason(robot):
     assert "w (" in res.message  # names the wall it is pressed against
     assert len(samples) < 4000
     check_safe(robot, samples)
+
+
+def test_pose_target_behind_a_wall_stalls(robot):
+    wall = {"w": {"center": [0.2, 0.0, 0.4], "size": [0.02, 1.2, 0.8], "normal": [-1.0, 0.0, 0.0], "margin": 0.02}}
+    scene = small_scene(walls=wall)
+    ctrl = MotionController(scene, robot, params=ControllerParams(max_steps=4000))
+    world = holding(scene)
+    world.regions["inter"] = np.array([0.4, 0.0, 0.3])  # beyond the wall plane x <= 0.17 - 0.05
+    start = ik(robot, np.array([0.0, 0.2, 0.3]), pointing_down(np.pi), np.array(HOME))
+    q, res, samples = run(ctrl, ExecutedAction(ActionKind.HOLD, "cup", "inter"), start, world)
+    assert res.status == "stalled" and "w (" in res.message
+    assert samples[-1]["p"][0] <= 0.12 + TOL
+    check_safe(robot, samples)
+
+
+def test_a_start_deep_inside_a_restricted_zone_is_reported_infeasible(robot):
+    wall = {"w": {"center": [0.6, 0.0, 0.4], "size": [0.02, 1.2, 0.8], "normal": [1.0, 0.0, 0.0], "margin": 0.02}}
+    scene = small_scene(walls=wall)  # the wall plane is at x = 0.63; home is at x = 0.30
+    ctrl = MotionController(scene, robot)
+    world = WorldState.initial(scene)
+    ctrl.begin(ExecutedAction(ActionKind.PRE_MOVE, "cup", "src"), np.array(HOME), world)
+    res = ctrl.step(np.array(HOME), world)
+    assert res.status == "infeasible" and np.all(res.qdot == 0)
+    assert "pre move cup @ src" in res.message and "w = " in res.message
+    assert res.distances["w"] < -0.3
 
 
 def test_gripper_actions_do_not_move_the_arm(robot):
