@@ -55,8 +55,7 @@ class EndEffector:
     """End-effector pose and geometric Jacobian in the world frame.
 
     ``jacobian`` is 6x6, rows [linear velocity of ``position``; angular velocity], so that
-    ``[v; w] = jacobian @ qdot``. The arrays are views into buffers reused by the next
-    :meth:`Jaco.forward` call of the same robot; copy them to keep them.
+    ``[v; w] = jacobian @ qdot``. Each :meth:`Jaco.forward` call returns new arrays.
     """
 
     position: np.ndarray
@@ -142,7 +141,6 @@ class Jaco:
         self._cont_c = self._idx_q[self.continuous]
         self._rev_i = self._idx_q[~self.continuous]
         self._q9 = pin.neutral(model)
-        self._J = np.zeros((6, 6))
         self._link_ids = {
             f.name: i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY
         }
