@@ -20,7 +20,7 @@ import numpy as np
 from core.actions import WorldState
 from core.constraints import PlaneKeepOut, PointCone, pyramid_planes
 from core.controller import MotionController
-from core.geometry import ConeTrunk, PyramidTrunk
+from core.geometry import ConeTrunk, Plane, PyramidTrunk
 from core.params import ConstraintParams, ControllerParams
 from core.robot import Jaco
 from core.scene import load_scene
@@ -40,9 +40,8 @@ def _time_constraint(robot: Jaco, constraint, qs: np.ndarray, with_kinematics: b
             ee = robot.forward(q)
             constraint.write(ee, A, lo, hi)
             times[i] = clock() - t
-    else:
-        ees = [robot.forward(q) for q in qs[:1]]
-        ee = ees[0]
+    else:  # the rows alone, at one configuration
+        ee = robot.forward(qs[0])
         for i in range(len(qs)):
             t = clock()
             constraint.write(ee, A, lo, hi)
@@ -86,8 +85,6 @@ def measure(samples: int = 10_000, runs: int = 3, seed: int = 0) -> dict:
     qs = np.array([robot.random_configuration(rng) for _ in range(samples)])
     start = robot.forward(np.array(scene.robot.home)).position.copy()
     centre = np.array(scene.location("heat").center)
-    from core.geometry import Plane
-
     plane = Plane(np.array([0.0, 0.0, 1.0]), scene.table_top + scene.robot.grasp_height)
     cone = PointCone(ConeTrunk.around(plane, centre, scene.target_radius, start), cp.point_cone_eta)
     pyramid = PyramidTrunk.around(plane, centre, scene.target_side, start)
