@@ -265,16 +265,9 @@ class Executor:
 
     def world_state(self) -> WorldState:
         """The controller's view of the world now: object poses, held object, region centres."""
-        objects = {}
-        for name in self.scene.object_names:
-            pos, _ = self.world.object_pose(name)
-            T = np.eye(4)
-            T[:3, :3] = self.world.object_rotation(name)
-            T[:3, 3] = pos
-            objects[name] = T
-        regions = {k: v.copy() for k, v in self.world.region_centers.items()}
-        regions[INTER] = self.inter.copy()
-        return WorldState(objects, regions, self.held, self.scene.object_size, dict(self.placement))
+        regions = dict(self.world.region_centers)
+        regions[INTER] = self.inter
+        return WorldState(self.world.object_transforms(), regions, self.held, self.scene.object_size, dict(self.placement))
 
     # ---- reactivity ------------------------------------------------------------------------------
     def move_object(self, name: str, position) -> None:
@@ -404,7 +397,7 @@ class Executor:
             self._roi = self.controller.region_of_interest
             if self.trace is not None and self._roi is not None:
                 self.trace.events.append(region_event(self._roi, self.world.time, self.index))
-        self._sample(res.distances, q)
+        self._sample(res.distances, q, fresh_kinematics=True)
         rec = self.records[-1]
         rec.steps += 1
         rec.task_error = res.task_error
@@ -478,23 +471,30 @@ class Executor:
         return None
 
     # ---- trace -----------------------------------------------------------------------------------
-    def _sample(self, distances: dict, q: np.ndarray | None = None) -> None:
+    def _sample(self, distances: dict, q: np.ndarray | None = None, fresh_kinematics: bool = False) -> None:
+        """Record the state now. ``fresh_kinematics``: the controller has just evaluated the robot at
+        ``q``, so its Pinocchio data already holds the end-effector placement (no second pass)."""
         if self.trace is None and self.on_sample is None:
             return
         q = self.world.q if q is None else q
-        ee = self.robot.forward(q)
+        if fresh_kinematics:
+            M = self.robot.data.oMf[self.robot.ee_id]
+            position, rotation = M.translation.copy(), M.rotation.copy()
+        else:
+            ee = self.robot.forward(q)
+            position, rotation = ee.position.copy(), ee.rotation.copy()
         sample = {
             "time": self.world.time,
             "q": q,
-            "ee_position": ee.position.copy(),
-            "ee_rotation": ee.rotation.copy(),
+            "ee_position": position,
+            "ee_rotation": rotation,
             "action_index": self.index,
             "distances": dict(distances),
-            "cone_angle": cone_angle(ee.rotation),
+            "cone_angle": cone_angle(rotation),
             "objects": self.world.object_poses(),
             "gripper_closed": self.world.gripper_closed,
             "held": self.held,
-            "regions": {k: v.copy() for k, v in self.world.region_centers.items()},
+            "regions": dict(self.world.region_centers),
         }
         if self.trace is not None:
             self.trace.append(sample)

@@ -89,6 +89,8 @@ class SimConfig:
     contact_solref: tuple[float, float] = (0.005, 1.0)
     pad_solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
     impratio: float = 10.0
+    sleep: bool = True
+    """Let bodies at rest (the cuboids on the table) sleep: MuJoCo skips them until touched."""
     noslip_iterations: int = 5
     """MuJoCo's no-slip solver passes: removes the creep of soft frictional contacts in a grasp."""
 
@@ -135,6 +137,8 @@ def build_spec(scene: Scene, config: SimConfig = SimConfig()) -> mujoco.MjSpec:
     opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     opt.impratio = config.impratio
     opt.noslip_iterations = config.noslip_iterations
+    if config.sleep:
+        opt.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
 
@@ -420,11 +424,29 @@ class SimWorld:
         return self.data.qpos[a : a + 3].copy(), self.data.qpos[a + 3 : a + 7].copy()
 
     def object_poses(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        return {name: self.object_pose(name) for name in self.scene.object_names}
+        """Every cuboid's (position, quaternion wxyz)."""
+        qpos = self.data.qpos
+        return {name: (qpos[a : a + 3].copy(), qpos[a + 3 : a + 7].copy()) for name, a in self._ids.object_qpos.items()}
+
+    def object_transforms(self) -> dict[str, np.ndarray]:
+        """Every cuboid's 4x4 world pose (of its geometric centre)."""
+        qpos = self.data.qpos
+        out = {}
+        R = np.empty(9)
+        for name, a in self._ids.object_qpos.items():
+            T = np.eye(4)
+            mujoco.mju_quat2Mat(R, qpos[a + 3 : a + 7])
+            T[:3, :3] = R.reshape(3, 3)
+            T[:3, 3] = qpos[a : a + 3]
+            out[name] = T
+        return out
 
     def object_rotation(self, name: str) -> np.ndarray:
         """3x3 world rotation of cuboid ``name``."""
-        return self.data.xmat[self._ids.object_body[self._check_object(name)]].reshape(3, 3).copy()
+        a = self._ids.object_qpos[self._check_object(name)]
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, self.data.qpos[a + 3 : a + 7])
+        return R.reshape(3, 3)
 
     def move_object(self, name: str, position, quaternion=None) -> None:
         """Put cuboid ``name`` at ``position`` (at rest): for a user dragging it, or a test nudging it."""
@@ -457,28 +479,21 @@ class SimWorld:
         return name
 
     # ---- contacts ---------------------------------------------------------------------------------
+    def _partners(self, geom: int) -> np.ndarray:
+        """Geoms in contact with ``geom`` now."""
+        pairs = self.data.contact.geom
+        if len(pairs) == 0:
+            return pairs[:0, 0]
+        return np.concatenate([pairs[pairs[:, 0] == geom, 1], pairs[pairs[:, 1] == geom, 0]])
+
     def finger_contacts(self, name: str) -> tuple[bool, bool]:
-        """Whether each finger (proximal link or tip) touches cuboid ``name``."""
-        g = self._ids.object_geom[self._check_object(name)]
-        touching = [False, False]
-        for i in range(self.data.ncon):
-            c = self.data.contact[i]
-            other = c.geom2 if c.geom1 == g else c.geom1 if c.geom2 == g else None
-            if other is None:
-                continue
-            for k, pads in enumerate(self._ids.finger_geoms):
-                if other in pads:
-                    touching[k] = True
-        return touching[0], touching[1]
+        """Whether each finger tip touches cuboid ``name``."""
+        partners = self._partners(self._ids.object_geom[self._check_object(name)])
+        return tuple(bool(np.isin(pads, partners).any()) for pads in self._ids.finger_geoms)
 
     def on_table(self, name: str) -> bool:
         """Whether cuboid ``name`` touches the table top."""
-        g, t = self._ids.object_geom[self._check_object(name)], self._ids.table_geom
-        for i in range(self.data.ncon):
-            c = self.data.contact[i]
-            if (c.geom1 == g and c.geom2 == t) or (c.geom1 == t and c.geom2 == g):
-                return True
-        return False
+        return bool(np.any(self._partners(self._ids.object_geom[self._check_object(name)]) == self._ids.table_geom))
 
     def is_grasped(self, name: str) -> bool:
         """Both fingers touch cuboid ``name`` (a two-finger grasp)."""
