@@ -52,12 +52,16 @@ class ActionSpec:
     objective: str | None
     constraints: tuple[str, ...] = ()
     exclude: str = EXCLUDE_NONE
+    lateral_tolerance: float | None = None
+    """If set, the action converges only once the end-effector is also within this horizontal
+    distance (m) of its target (ours): the pre-move ends on the object's centre line, so the move's
+    line constraint (eq. 4.12) holds to 1 mm from its first step."""
 
 
 _COMMON = (VELOCITY, ENVIRONMENT, OBJECTS, ROBOT_AXIS, APPROACH_CONE)
 
 TABLE_4_1: dict[ActionKind, ActionSpec] = {
-    ActionKind.PRE_MOVE: ActionSpec("pose", _COMMON, EXCLUDE_NONE),
+    ActionKind.PRE_MOVE: ActionSpec("pose", _COMMON, EXCLUDE_NONE, lateral_tolerance=5e-4),
     ActionKind.MOVE: ActionSpec("pose", _COMMON + (CENTRE_LINE,), EXCLUDE_ACTION_OBJECT),
     ActionKind.GRASP: ActionSpec(None),
     ActionKind.POST_GRASP_HOLD: ActionSpec("pose", _COMMON, EXCLUDE_HELD),

@@ -244,7 +244,8 @@ class MotionController:
 
     def _stop(self, err: np.ndarray, norm: float) -> tuple[str, str]:
         p = self.params
-        if norm <= p.error_norm:
+        lateral = self.spec.lateral_tolerance
+        if norm <= p.error_norm and (lateral is None or math.hypot(err[0], err[1]) <= lateral):
             return "converged", f"{self.action}: converged, task error {norm:.4f} <= {p.error_norm}"
         d = self._diff
         np.subtract(err, self._prev, out=d)

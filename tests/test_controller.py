@@ -142,9 +142,9 @@ def test_a_whole_transfer_runs_through_table_4_1(robot):
         assert res.status == "converged", res.message
         check_safe(robot, samples)
         if action.kind is ActionKind.MOVE:
-            # the pre-move stops within its error norm, a few mm off the line; the line pulls back well before the grasp
+            # the pre-move ends on the centre line (lateral tolerance), so the whole approach stays on it
             line = [s["d"]["line:cup"] for s in samples]
-            assert line[0] < 0.01 and max(line[len(line) // 2:]) <= 1e-3
+            assert max(line) <= 1e-3
         if action.kind is ActionKind.GRASP:
             world.held = "cup"
         elif action.kind is ActionKind.PLACE:
