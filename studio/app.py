@@ -31,7 +31,7 @@ from studio.planning import PlanningJob, PlanningOutcome
 from studio.primitives import PrimitiveView
 from studio.robot_view import RobotView
 from studio.run_state import Event, Phase, Refused, RunStateMachine
-from studio.scene_view import add_gizmos, add_region, add_static_scene, region_top
+from studio.scene_view import add_gizmos, add_region, add_static_scene, configure_lighting, region_top
 from studio.sim_runner import ExecutionUnavailable, make_runner
 from studio.tasks import preset_by_title
 
@@ -80,6 +80,7 @@ class Studio:
         self.live: LiveRun | None = None
         self.outcome: PlanningOutcome | None = None
         self.plan = None
+        self.plan_placement: dict | None = None
         self.automata: dict[bool, Automaton] = {}
         self._lock = threading.RLock()
         self._stop = threading.Event()
@@ -156,6 +157,7 @@ class Studio:
         ui.regions.on_update(g(lambda _: self.set_region_shape(ui.regions.value)))
         ui.show_pruned.on_update(g(lambda _: self._draw_automaton()))
         ui.drag_mode.on_update(g(lambda _: self._show_gizmos(ui.drag_mode.value)))
+        ui.rich_lighting.on_update(g(lambda _: configure_lighting(self.server.scene, bool(ui.rich_lighting.value))))
         ui.show_trail.on_update(g(lambda _: self._mark_dirty()))
         ui.show_trunk.on_update(g(lambda _: self._mark_dirty()))
         for cb in ui.primitives.values():
@@ -273,6 +275,7 @@ class Studio:
             self._draw_automaton()
             return
         self.plan = r.plan
+        self.plan_placement = out.placement
         self.ui.planning_text.content = ""
         self._stats_text = stat_text
         self._close_live()
@@ -352,7 +355,8 @@ class Studio:
             if self.plan is None:
                 raise Refused("there is no plan to run: choose a task and press Plan")
             try:
-                runner = self.runner_factory(self.scene, self.plan, self.start_positions, self.region_centres)
+                runner = self.runner_factory(self.scene, self.plan, self.start_positions, self.region_centres,
+                                             placement=self.plan_placement)
             except ExecutionUnavailable as e:
                 raise Refused(f"cannot execute: {e}") from None
             self.live = LiveRun(runner, self._run_report, speed=self.speed)

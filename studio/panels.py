@@ -56,6 +56,7 @@ class Panels:
     show_trunk: viser.GuiCheckboxHandle
     show_trail: viser.GuiCheckboxHandle
     drag_mode: viser.GuiCheckboxHandle
+    rich_lighting: viser.GuiCheckboxHandle
     primitives: dict[str, viser.GuiCheckboxHandle]
     # left panel
     show_pruned: viser.GuiCheckboxHandle
@@ -130,6 +131,8 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
         show_trunk = gui.add_checkbox("Region of interest (trunk)", True)
         show_trail = gui.add_checkbox("End-effector trail", True)
         drag_mode = gui.add_checkbox("Drag objects and regions", False, hint="show transform handles")
+        rich_lighting = gui.add_checkbox("Environment lighting and shadows", False,
+                                         hint="prettier, but slow with software WebGL")
         with gui.add_folder("Constraint primitives"):
             prims = {k: gui.add_checkbox(label, False) for k, label in PRIMITIVES.items()}
 
@@ -147,6 +150,6 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
     return Panels(
         preset, sentence, formula, task_error, prune, plan, cancel, progress, planning_text, plan_view,
         run, pause, step, reset, speed_dd, run_status, replan,
-        regions, show_trunk, show_trail, drag_mode, prims,
+        regions, show_trunk, show_trail, drag_mode, rich_lighting, prims,
         show_pruned, automaton, distances_plot, cone_plot, error_plot,
     )

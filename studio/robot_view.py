@@ -58,11 +58,36 @@ def urdf_visuals(urdf: Path) -> tuple[LinkVisual, ...]:
     return tuple(out)
 
 
+MESH_CELL = 0.006
+"""Vertex-clustering cell (m) for the viewer's copy of the meshes: the URDF meshes have ~110k
+triangles, which software WebGL renders at under 20 fps; clustered at 4 mm they keep their shape
+with about a fifth of the triangles."""
+
+
+def decimate(vertices: np.ndarray, faces: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray]:
+    """Vertex clustering: merge the vertices in each ``cell``-sized grid cube into their mean, then
+    drop the faces that collapsed and the duplicates (orientation of the kept faces unchanged)."""
+    key = np.floor(vertices / cell).astype(np.int64)
+    _, cluster = np.unique(key, axis=0, return_inverse=True)
+    cluster = cluster.reshape(-1)
+    n = int(cluster.max()) + 1
+    merged = np.zeros((n, 3))
+    np.add.at(merged, cluster, vertices)
+    merged /= np.bincount(cluster, minlength=n)[:, None]
+    f = cluster[faces]
+    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])]
+    _, first = np.unique(np.sort(f, axis=1), axis=0, return_index=True)
+    return merged, f[np.sort(first)]
+
+
 @cache
-def load_mesh(stem: str) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices and faces of the converted mesh ``stem`` (cached per process)."""
+def load_mesh(stem: str, cell: float = MESH_CELL) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and faces of the converted mesh ``stem``, clustered to ``cell`` (cached per process)."""
     mesh = trimesh.load(converted_meshes() / f"{stem}.obj", force="mesh")
-    return np.asarray(mesh.vertices, dtype=np.float32), np.asarray(mesh.faces, dtype=np.uint32)
+    v, f = np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces, dtype=np.int64)
+    if cell > 0:
+        v, f = decimate(v, f, cell)
+    return v.astype(np.float32), f.astype(np.uint32)
 
 
 def pose_of(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -95,6 +120,8 @@ class RobotView:
                 color=RING_COLOUR if v.mesh.startswith("ring") else ROBOT_COLOUR,
                 wxyz=wxyz,
                 position=pos,
+                cast_shadow=False,
+                receive_shadow=False,
             )
 
     def set_links(self, links: dict[str, tuple[np.ndarray, np.ndarray]], q: np.ndarray) -> None:

@@ -38,9 +38,19 @@ def region_top(scene: Scene) -> float:
     return scene.table_top + REGION_THICKNESS / 2
 
 
+def configure_lighting(api: viser.SceneApi, rich: bool) -> None:
+    """Rich: viser's environment map and shadows. Plain (default): two lights, no environment map,
+    no shadows -- the environment map alone costs software WebGL (SwiftShader) most of its frame
+    rate when the table fills the view (measured 1.5 fps rich vs 49 fps plain at 1280x720)."""
+    api.configure_environment_map(hdri="warehouse" if rich else None, environment_intensity=1.0)
+    api.configure_default_lights(True, cast_shadow=rich)
+
+
 def add_static_scene(api: viser.SceneApi, scene: Scene) -> SceneHandles:
     """Add every scene-file element under ``/world``; return the handles of the movable ones."""
     api.set_up_direction("+z")
+    configure_lighting(api, rich=False)
+    api.add_light_hemisphere("/lights/hemisphere", sky_color=(255, 255, 255), ground_color=(120, 110, 100), intensity=1.2)
     api.add_grid("/world/grid", width=3.0, height=3.0, cell_size=0.1, position=(0.2, 0.0, scene.table_top - 0.25))
     if scene.table is not None:
         api.add_box("/world/table", rgb(scene.table.colour), tuple(scene.table.size), position=tuple(scene.table.center))
