@@ -190,19 +190,21 @@ class Studio:
                 "", f"the formula has {len(formula)} characters, more than {MAX_FORMULA_CHARS}", None, "write a shorter task"
             )
             return
-        placement = None
-        if from_current:
-            positions = self._current_positions()
-            placement = placement_of(self.scene, positions, self.region_centres)
-            lost = [o for o, loc in placement.items() if loc is None]
-            if lost:
-                raise Refused(f"cannot plan from here: {', '.join(lost)} {'is' if len(lost) == 1 else 'are'} not inside any region; "
-                              "drag it into one or press Reset")
-            taken: dict[str, str] = {}
-            for o, loc in placement.items():
-                if loc in taken:
-                    raise Refused(f"cannot plan from here: {taken[loc]} and {o} are both in {loc} (one object per location)")
-                taken[loc] = o
+        # Plan: from where the objects stand at the start of the world (dragged there or not);
+        # Plan again from the current state: from where they are now in the simulation.
+        positions = self._current_positions() if from_current else {k: v.copy() for k, v in self.start_positions.items()}
+        placement = placement_of(self.scene, positions, self.region_centres)
+        lost = [o for o, loc in placement.items() if loc is None]
+        if lost:
+            raise Refused(f"cannot plan from here: {', '.join(lost)} {'is' if len(lost) == 1 else 'are'} not inside any region; "
+                          "drag it into one or press Reset")
+        taken: dict[str, str] = {}
+        for o, loc in placement.items():
+            if loc in taken:
+                raise Refused(f"cannot plan from here: {taken[loc]} and {o} are both in {loc} (one object per location)")
+            taken[loc] = o
+        if placement == self.scene.initial_placement:
+            placement = None
         self.machine.fire(Event.PLAN)
         if self.live is not None and self.live.moving:
             self.live.pause()
@@ -210,8 +212,7 @@ class Studio:
         self.ui.planning_text.content = "Planning…"
         self.ui.progress.visible = True
         self._planning_t0 = time.perf_counter()
-        if from_current:
-            self.start_positions = {k: v.copy() for k, v in self._current_positions().items()}
+        self.start_positions = positions
         started = self.planning.start(self.scene, formula.strip(), prune=bool(self.ui.prune.value), placement=placement)
         if not started:  # pragma: no cover - the state machine prevents it
             self.machine.fire(Event.CANCEL)

@@ -1,0 +1,184 @@
+"""The studio's app logic with a real viser server, planner and MuJoCo run, and no browser."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+import viser
+
+from core.ltl import Automaton
+from core.planner import PlanResult
+from core.scene import load_scene
+from studio.__main__ import main
+from studio.app import Studio, placement_of
+from studio.browser import free_port
+from studio.planning import PlanningOutcome
+from studio.run_state import Event, Phase
+from studio.tasks import THESIS_TASKS
+
+
+@pytest.fixture
+def server():
+    s = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    yield s
+    s.stop()
+
+
+@pytest.fixture
+def studio(server):
+    s = Studio(server, load_scene("assistive"), speed=8.0)
+    yield s
+    s.close()
+
+
+def wait_for(pred, timeout=30.0, what="condition"):
+    t0 = time.monotonic()
+    while not pred():
+        if time.monotonic() - t0 > timeout:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.02)
+
+
+def plan(studio: Studio, formula: str) -> None:
+    studio.ui.formula.value = formula
+    studio.commands["plan"]()
+    studio.planning.wait(30)
+    wait_for(lambda: studio.machine.phase is not Phase.PLANNING, what="planning to finish")
+
+
+def test_plan_task_1_shows_plan_automaton_and_stats(studio):
+    studio.choose_preset("Task 1")
+    assert studio.ui.formula.value == THESIS_TASKS[0].formula
+    plan(studio, studio.ui.formula.value)
+    assert studio.machine.phase is Phase.READY
+    html = studio.ui.plan_view.content
+    assert 'data-studio="plan"' in html and "move the meat from prep to heat" in html
+    assert html.count("data-action=") == len(studio.plan.actions) == 8 * len(studio.plan.transfers)
+    assert "product nodes explored" in html and "automaton 3 states / 5 edges" in html
+    svg = studio.ui.automaton.content
+    assert svg.count('class="state') == 3 and 'class="edge run"' in svg
+    assert studio.ui.task_error.content == ""
+    # the pruned view draws the other automaton, without the run
+    studio.ui.show_pruned.value = True
+    studio._draw_automaton()
+    assert "pruned automaton" in studio.ui.automaton.content
+
+
+@pytest.mark.parametrize(
+    "formula, expect",
+    [
+        ("F(meat.heat &", "error-position"),
+        ("F meat.oven", "oven"),
+        ("G meat.heat", "co-safe"),
+        ("   ", "empty"),
+        ("F meat.heat & " * 300, "characters"),
+        ("F(<img src=x onerror=alert(1)>)", "Cannot plan"),
+    ],
+)
+def test_bad_formulas_are_reported_inline(studio, formula, expect):
+    plan(studio, formula)
+    err = studio.ui.task_error.content
+    assert expect in err, err
+    assert "<img" not in err
+    assert studio.machine.phase is Phase.IDLE and studio.plan is None
+
+
+def test_no_plan_and_cancelled_outcomes(studio):
+    plan(studio, "F(meat.heat & meat.cool)")
+    assert studio.machine.phase is Phase.IDLE
+    assert "no plan" in studio.ui.task_error.content
+    # what Cancel gives (a real search on this scene finishes before its first cancel check)
+    automaton = Automaton.from_formula(THESIS_TASKS[3].formula)
+    result = PlanResult(THESIS_TASKS[3].formula, "cancelled", automaton, None, "cancelled after 512 explored nodes")
+    studio.machine.fire(Event.PLAN)
+    assert studio.machine.phase is Phase.PLANNING
+    studio._planning_done(PlanningOutcome(THESIS_TASKS[3].formula, result=result))
+    assert studio.machine.phase is Phase.IDLE
+    assert "cancelled" in studio.ui.task_error.content
+
+
+def test_buttons_pressed_out_of_order_are_refused_in_the_page(studio):
+    for name, phrase in [("run", "no plan"), ("step", "no plan"), ("pause", "nothing is running"),
+                         ("cancel", "no planning")]:
+        studio.commands[name]()  # never raises
+        assert phrase in studio.ui.run_status.content
+    studio.set_speed("8×")
+    with pytest.raises(Exception, match="speed"):
+        studio.set_speed("warp")
+    assert studio.machine.phase is Phase.IDLE
+
+
+def test_step_run_drag_and_reset(studio):
+    plan(studio, THESIS_TASKS[0].formula)
+    studio.commands["step"]()
+    assert studio.machine.phase is Phase.STEPPING
+    wait_for(lambda: studio.machine.phase is Phase.PAUSED, what="one action")
+    assert studio.live.snapshot().action_index == 1
+    studio.tick()
+    assert 'class="current" data-action="1"' in studio.ui.plan_view.content
+
+    # drag the book's destination region: the simulated world moves it at once
+    transfer = studio.plan.transfers[0]
+    gizmo = studio.handles.region_gizmos[transfer.dst]
+    target = studio.region_centres[transfer.dst] + np.array([0.03, 0.0, 0.0])
+    gizmo.position = (target[0], target[1], 0.01)
+    studio.drag_region(transfer.dst, viser.TransformControlsEvent(None, None, gizmo, "end"))
+    assert np.allclose(studio.live.runner.executor.world.region_centers[transfer.dst][:2], target[:2])
+
+    # run on until the relaxed hold: its region of interest is drawn and the plots fill
+    studio.commands["run"]()
+    assert studio.machine.phase is Phase.RUNNING
+    wait_for(lambda: studio.live.snapshot().region_of_interest is not None, 60, "the relaxed hold")
+    studio.tick()
+    assert studio.trunk_handle is not None
+    studio._last_plot = 0.0
+    studio.tick()
+    studio._last_plot = 0.0
+    studio.tick()
+    assert len(studio.ui.error_plot.data[0]) >= 2
+    studio.commands["pause"]()
+    assert studio.machine.phase is Phase.PAUSED
+
+    studio.commands["reset"]()
+    assert studio.machine.phase is Phase.READY and studio.live is None
+    studio.tick()
+    start = studio.scene.location(studio.scene.object(transfer.object).initial).center
+    assert np.allclose(studio.handles.objects[transfer.object].position[:2], start[:2])
+
+
+def test_region_shape_switch_and_replan_from_current_state(studio):
+    plan(studio, THESIS_TASKS[0].formula)
+    studio.set_region_shape("circle")
+    assert studio.scene.region_shape == "circle"
+    assert type(studio.handles.regions["heat"]).__name__ == "CylinderHandle"
+    assert studio.machine.phase is Phase.READY
+    # move the meat (before any run) onto the cool region and plan again from there
+    cool = studio.region_centres["cool"]
+    gizmo = studio.handles.object_gizmos["meat"]
+    gizmo.position = (cool[0] + 0.01, cool[1], 0.04)
+    studio.drag_object("meat", viser.TransformControlsEvent(None, None, gizmo, "end"))
+    studio.commands["replan"]()
+    studio.planning.wait(30)
+    wait_for(lambda: studio.machine.phase is not Phase.PLANNING)
+    assert studio.machine.phase is Phase.READY
+    assert "move the meat from cool" in studio.ui.plan_view.content
+
+
+def test_placement_of_positions():
+    scene = load_scene("assistive")
+    centres = {loc.name: loc.center for loc in scene.locations}
+    heat = scene.location("heat").center
+    got = placement_of(scene, {"meat": heat + [0.09, 0, 0.04], "pen": heat + [0.11, 0, 0.04]}, centres)
+    assert got == {"meat": "heat", "pen": None}
+    circle = scene.with_regions("circle")
+    assert placement_of(circle, {"meat": heat + [0.08, 0.08, 0.04]}, centres) == {"meat": None}
+
+
+def test_command_line_rejects_bad_arguments(capsys):
+    assert main(["--scene", "no_such_scene"]) == 2
+    assert "no scene" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:
+        main(["--speed", "3"])
+    assert e.value.code == 2
