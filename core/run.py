@@ -19,7 +19,9 @@ planning time budget ran out.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
 import time
 from dataclasses import replace
@@ -60,6 +62,28 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"simulated seconds each action may take (default: {ExecutionConfig.action_time_limit:g})",
     )
     return p
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Send anything libraries print while planning and executing (solver chatter) to stderr, both
+    Python-level and C-level (file descriptor 1), so that ``--json`` output stays parseable."""
+    sys.stdout.flush()
+    try:
+        fd = sys.stdout.fileno()
+        saved = os.dup(fd)
+    except (AttributeError, OSError, ValueError):  # no real file behind sys.stdout (captured)
+        fd = saved = None
+    try:
+        if saved is not None:
+            os.dup2(sys.stderr.fileno(), fd)
+        with contextlib.redirect_stdout(sys.stderr):
+            yield
+    finally:
+        sys.stdout.flush()
+        if saved is not None:
+            os.dup2(saved, fd)
+            os.close(saved)
 
 
 def run(scene, formula: str, prune: bool = False, time_budget: float = 10.0, config: ExecutionConfig = ExecutionConfig()):
@@ -152,7 +176,8 @@ def main(argv: list[str] | None = None) -> int:
                   "(python -m core.plan) but not executed", file=sys.stderr)
             return EXIT_BAD_INPUT
         config = replace(ExecutionConfig(), action_time_limit=args.action_time_limit)
-        planning, execution = run(scene, args.formula, args.prune, args.time_budget, config)
+        with _quiet_stdout():
+            planning, execution = run(scene, args.formula, args.prune, args.time_budget, config)
     except TaskError as e:
         print(f"error: invalid formula: {e.message}", file=sys.stderr)
         pointer = e.pointer(args.formula)

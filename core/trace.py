@@ -51,6 +51,8 @@ class Trace:
         """Add one sample: ``time``, ``q`` (6), ``ee_position`` (3), ``ee_rotation`` (3x3),
         ``action_index``, ``distances`` ({label: m}), ``cone_angle`` (rad), ``objects``
         ({name: (pos, quat)}), ``gripper_closed``, ``held`` (name or None), ``regions`` ({loc: centre})."""
+        if self._arrays is not None and not self._rows and len(self._arrays.get("time", ())):
+            raise TraceError("a trace loaded from .npz is read-only: record a new one")
         self._rows.append(sample)
         self._arrays = None
 
