@@ -18,6 +18,8 @@ Letters are integer bit masks: bit ``i`` is proposition ``automaton.propositions
 from __future__ import annotations
 
 import re
+import subprocess
+import sys
 from dataclasses import dataclass
 from typing import Iterable
 
@@ -30,6 +32,14 @@ MAX_PROPOSITIONS = 24
 """Most distinct propositions in one formula (letters are bit masks over them)."""
 MAX_AUTOMATON_STATES = 5000
 """Largest automaton the planner accepts."""
+MAX_TEMPORAL_OPERATORS = 40
+"""Most temporal operators (X, F, G, U, R, W, M) in one formula."""
+IN_PROCESS_OPERATORS = 10
+"""Formulas with at most this many temporal operators (tasks 1-4 have 3-9) are classified and
+translated in this process; larger ones in a child process with a time and memory limit, because
+Spot's deterministic translation and classification can take exponential time and memory."""
+GUARD_SECONDS = 10.0
+GUARD_MEMORY = 2 << 30
 
 GUARANTEE_CLASSES = {"B", "G"}
 """Spot's Manna-Pnueli classes that are co-safe: bottom (safety and guarantee) and guarantee."""
@@ -115,11 +125,13 @@ def formula_propositions(f: spot.formula) -> tuple[str, ...]:
     return tuple(str(p) for p in spot.atomic_prop_collect(f))
 
 
-def check_cosafe(f: spot.formula, text: str) -> None:
-    """Raise TaskError unless ``f`` is a guarantee (co-safe) formula (§3.1)."""
-    if f.is_syntactic_guarantee():
-        return
-    cls = spot.mp_class(f)
+def check_cosafe(f: spot.formula, text: str, cls: str | None = None) -> None:
+    """Raise TaskError unless ``f`` is a guarantee (co-safe) formula (§3.1); ``cls`` is its
+    Manna-Pnueli class if already known."""
+    if cls is None:
+        if f.is_syntactic_guarantee():
+            return
+        cls = spot.mp_class(f)
     if cls in GUARANTEE_CLASSES:
         return
     what = _CLASS_NAMES.get(cls, f"of Manna-Pnueli class {cls}")
@@ -163,8 +175,18 @@ def _find_prop(text: str, p: str) -> int | None:
     return m.start()
 
 
-def parse_task(text: str, scene=None) -> spot.formula:
-    """Parse and validate a task formula; ``scene`` (a core.scene.Scene) checks the propositions."""
+def temporal_operators(f: spot.formula) -> int:
+    """Number of temporal operators in ``f``."""
+    n = 1 if f.kind() in _TEMPORAL else 0
+    return n + sum(temporal_operators(c) for c in f)
+
+
+_TEMPORAL = {spot.op_X, spot.op_F, spot.op_G, spot.op_U, spot.op_R, spot.op_W, spot.op_M}
+
+
+def parse_task(text: str, scene=None, seconds: float = GUARD_SECONDS) -> spot.formula:
+    """Parse and validate a task formula; ``scene`` (a core.scene.Scene) checks the propositions.
+    ``seconds`` bounds the co-safety check of a large formula (see IN_PROCESS_OPERATORS)."""
     f = parse_formula(text)
     props = formula_propositions(f)
     if len(props) > MAX_PROPOSITIONS:
@@ -172,10 +194,67 @@ def parse_task(text: str, scene=None) -> spot.formula:
             f"the formula uses {len(props)} propositions, more than the limit of {MAX_PROPOSITIONS}",
             hint="split the task into shorter tasks",
         )
+    ops = temporal_operators(f)
+    if ops > MAX_TEMPORAL_OPERATORS:
+        raise TaskError(
+            f"the formula has {ops} temporal operators, more than the limit of {MAX_TEMPORAL_OPERATORS}",
+            hint="split the task into shorter tasks",
+        )
     if scene is not None:
         check_propositions(f, text, scene.object_names, scene.labels)
-    check_cosafe(f, text)
+    if ops <= IN_PROCESS_OPERATORS or f.is_syntactic_guarantee():
+        check_cosafe(f, text)
+    else:
+        cls, _ = _guarded(f, translate=False, seconds=seconds)
+        check_cosafe(f, text, cls)
     return f
+
+
+_CHILD = r"""
+import sys, spot
+f = spot.formula(sys.stdin.read())
+level, want = sys.argv[1], sys.argv[2]
+cls = "G" if f.is_syntactic_guarantee() else spot.mp_class(f)
+print(cls, flush=True)
+if want == "translate" and cls in "BG":
+    print(spot.translate(f, "BA", "deterministic", "sbacc", level).to_str("hoa"))
+"""
+
+
+def _guarded(f: spot.formula, translate: bool, level: str = "high", seconds: float = GUARD_SECONDS):
+    """Classify (and translate) ``f`` in a child process limited in time and memory.
+
+    Returns (Manna-Pnueli class, automaton or None); raises TaskError when the limits are hit.
+    """
+
+    def limit():  # pragma: no cover - runs in the child
+        import resource
+
+        resource.setrlimit(resource.RLIMIT_AS, (GUARD_MEMORY, GUARD_MEMORY))
+
+    what = "automaton" if translate else "classification"
+    try:
+        out = subprocess.run(
+            [sys.executable, "-c", _CHILD, level, "translate" if translate else "classify"],
+            input=str(f),
+            capture_output=True,
+            text=True,
+            timeout=seconds,
+            preexec_fn=limit,
+        )
+    except subprocess.TimeoutExpired:
+        raise TaskError(
+            f"the formula is too large: its {what} takes more than {seconds:g} s",
+            hint="split the task into shorter tasks",
+        ) from None
+    if out.returncode != 0 or not out.stdout:
+        raise TaskError(
+            f"the formula is too large: its {what} needs more than {GUARD_MEMORY >> 30} GB",
+            hint="split the task into shorter tasks",
+        )
+    cls, _, hoa = out.stdout.partition("\n")
+    aut = spot.automaton(hoa) if translate and hoa.strip() else None
+    return cls.strip(), aut
 
 
 # ---- automaton -------------------------------------------------------------------------------
@@ -253,14 +332,19 @@ class Automaton:
 
     # ---- construction ----
     @classmethod
-    def from_formula(cls, formula: str | spot.formula, prune: bool = False, level: str = "high") -> "Automaton":
+    def from_formula(
+        cls, formula: str | spot.formula, prune: bool = False, level: str = "high", seconds: float = GUARD_SECONDS
+    ) -> "Automaton":
         """Spot's deterministic state-based Büchi automaton of ``formula`` (optionally pruned).
 
         ``level`` is Spot's optimisation level ("high", the default of ``spot.translate``,
-        "medium" or "low").
+        "medium" or "low"); ``seconds`` bounds the translation of a large formula.
         """
         f = formula if isinstance(formula, spot.formula) else parse_formula(formula)
-        aut = spot.translate(f, "BA", "deterministic", "sbacc", level)
+        if temporal_operators(f) <= IN_PROCESS_OPERATORS:
+            aut = spot.translate(f, "BA", "deterministic", "sbacc", level)
+        else:
+            _, aut = _guarded(f, translate=True, level=level, seconds=seconds)
         if aut.num_states() > MAX_AUTOMATON_STATES:
             raise TaskError(
                 f"the automaton has {aut.num_states()} states, more than the limit of {MAX_AUTOMATON_STATES}",

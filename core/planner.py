@@ -17,12 +17,31 @@ from dataclasses import dataclass, field
 from typing import Callable, NamedTuple
 
 from core.abstraction import Abstraction, Motion, Node, PlacementError
-from core.ltl import Automaton, TaskError, formula_propositions, parse_task
+from core.ltl import GUARD_SECONDS, Automaton, TaskError, formula_propositions, parse_task
 from core.product import SearchResult, search
 from core.scene import INTER, Scene, load_scene
 from core.steps import TRANSFER_SEQUENCE, ExecutedAction, transfer_actions
 
-__all__ = ["plan_task", "PlanResult", "Plan", "PlanNode", "Transfer", "TaskError"]
+__all__ = ["plan_task", "PlanResult", "Plan", "PlanNode", "Transfer", "TaskError", "THESIS_TASKS"]
+
+THESIS_TASKS: dict[int, str] = {
+    1: "F(meat.heat & salad.pers & X F meat.pers)",
+    2: "F(book.book & !salad.pers & !meat.heat & X F(book.book & F salad.pers & F meat.heat & "
+    "X F(book.book & salad.pers & X F(salad.pers & meat.pers))))",
+    3: "F(pen.pers & !salad.cool & !meat.heat & !meat.pers & !salad.pers & F(pen.pers & salad.cool & "
+    "meat.heat & !meat.pers & !salad.pers & book.pers & F(meat.pers & salad.pers)))",
+    4: "F(pen.pers & book.book & !meat.heat & !salad.cool & !meat.pers & !salad.pers & !salad.prep & "
+    "!meat.wait & F(meat.heat & F salad.cool) & F(meat.pers & F salad.pers) & F(salad.prep & F meat.wait))",
+}
+"""The thesis's tasks 1-4 (eqs. 6.1-6.4) in Spot's syntax (SPEC.md)."""
+
+TABLE_6_1: dict[int, dict] = {
+    1: {"states": 3, "edges": 5, "explored": 16975, "seconds": 1.65},
+    2: {"states": 8, "edges": 20, "explored": 25098, "seconds": 2.41},
+    3: {"states": 4, "edges": 7, "explored": 119037, "seconds": 12.94},
+    4: {"states": 28, "edges": 218, "explored": 288166, "seconds": 32.27},
+}
+"""The thesis's Table 6.1: automaton size, product nodes explored, planning time (C++, i7-8550U)."""
 
 
 class PlanNode(NamedTuple):
@@ -192,13 +211,14 @@ def plan_task(
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
     t0 = time.perf_counter()
-    f = parse_task(formula, scene)
+    guard = GUARD_SECONDS if time_budget is None else max(0.1, min(GUARD_SECONDS, time_budget))
+    f = parse_task(formula, scene, seconds=guard)
     abstraction = Abstraction(scene)
     try:
         start = abstraction.placement(placement)
     except PlacementError as e:
         raise TaskError(str(e), hint=f"locations: {', '.join(abstraction.locations)}") from None
-    automaton = Automaton.from_formula(f, prune=prune)
+    automaton = Automaton.from_formula(f, prune=prune, seconds=guard)
     budget = None if time_budget is None else max(0.0, time_budget - (time.perf_counter() - t0))
     if not automaton.accepting:
         res = SearchResult("no_plan")

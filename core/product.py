@@ -135,13 +135,14 @@ class Heuristic:
     start) form a consistent heuristic, and a start with no relaxed path proves there is no plan.
     """
 
-    def __init__(self, enc: "_Encoding", x0: int, z0: int, limit: int = 200_000):
+    def __init__(self, enc: "_Encoding", x0: int, z0: int, limit: int = 200_000, watch: "_Watch | None" = None):
         self.enc = enc
         self.table: dict[int, int] | None = None
         self.k = len(enc.aut.propositions)
         self.A = max(enc.n + 1, enc.n * (self.k + 1))
         self.nodes = 0
         self._t0 = time.perf_counter()
+        self._watch = watch
         self._build(x0, z0, limit)
 
     def key(self, ph: int, z: int, x: int, aux: int) -> int:
@@ -205,9 +206,15 @@ class Heuristic:
         pred: dict[int, list] = {GOAL: [], start: []}
         xmask = (1 << k) - 1
         k1 = k + 1
+        watch = self._watch
+        count = 0
         while stack:
-            if len(pred) > limit:
-                return
+            count += 1
+            if count & 4095 == 0:
+                if len(pred) > limit:
+                    return
+                if watch is not None:
+                    watch.check(0)
             u = stack.pop()
             ph = u & 3
             aux = (u >> 2) % A
@@ -341,7 +348,10 @@ def search(
     if z0 in accepting:
         return SearchResult("plan", path=[(start_node, z0)], explored=0)
 
-    heur = Heuristic(enc, x0, z0) if heuristic else None
+    try:
+        heur = Heuristic(enc, x0, z0, watch=watch) if heuristic else None
+    except _Stop as stop:
+        return SearchResult(stop.status, explored=0)
     htab = heur.table if heur is not None else None
     K = len(automaton.propositions)
     HA = heur.A if heur is not None else 1
