@@ -260,6 +260,11 @@ class Executor:
         return self.actions[self.index] if self.index < len(self.actions) else None
 
     @property
+    def action_started(self) -> bool:
+        """Whether the current action has begun (controller set up, or fingers moving)."""
+        return self._started
+
+    @property
     def time(self) -> float:
         return self.world.time
 

@@ -5,7 +5,9 @@ controller's Pinocchio model reads: its ``.dae`` meshes are converted once into 
 (:mod:`core.sim.meshes`), the URDF is parsed by :func:`mujoco.MjSpec.from_string` and then edited:
 
 * the two finger joints, fixed in the URDF, become actuated hinges (armature and damping keep the
-  10 g finger links stable); each distal tip stays rigid on its proximal link;
+  10 g finger links stable), coupled so the gripper closes symmetrically; each distal tip joint
+  becomes a hinge that flexes with its finger (``SimConfig.tip_coupling``, the Jaco's fingers are
+  underactuated) so the tips close flat on a cuboid's faces;
 * the finger collision meshes are replaced by one box per finger tip, fitted to the inner face of the
   tip mesh (a far better gripper than the meshes' convex hulls); the proximal finger links do not
   collide;
@@ -24,7 +26,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
