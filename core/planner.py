@@ -17,10 +17,10 @@ from dataclasses import dataclass, field
 from typing import Callable, NamedTuple
 
 from core.abstraction import Abstraction, Motion, Node, PlacementError
-from core.ltl import GUARD_SECONDS, Automaton, TaskError, formula_propositions, parse_task
+from core.ltl import GUARD_SECONDS, Automaton, TaskError, parse_task
 from core.product import SearchResult, search
 from core.scene import INTER, Scene, load_scene
-from core.steps import TRANSFER_SEQUENCE, ExecutedAction, transfer_actions
+from core.steps import ExecutedAction, transfer_actions
 
 __all__ = ["plan_task", "PlanResult", "Plan", "PlanNode", "Transfer", "TaskError", "THESIS_TASKS"]
 
@@ -296,7 +296,3 @@ def explain_no_plan(automaton: Automaton, abstraction: Abstraction, res: SearchR
         )
     return f"no sequence of transfers satisfies the formula ({res.explored} reachable decision points explored)"
 
-
-def formula_objects(formula: str) -> tuple[str, ...]:
-    """Objects named in a formula (helper for callers that show them)."""
-    return tuple(dict.fromkeys(p.split(".", 1)[0] for p in formula_propositions(parse_task(formula))))
