@@ -42,9 +42,11 @@ def bench(runs: int = 7, reference: bool = False) -> dict:
     plan_task(scene, THESIS_TASKS[1])  # warm-up: imports, Spot's first translation
     tasks = []
     for k, formula in THESIS_TASKS.items():
-        secs = []
+        secs, cpu = [], []
         for _ in range(runs):
+            c0 = time.process_time()
             res = plan_task(scene, formula, time_budget=60.0)
+            cpu.append(time.process_time() - c0)
             secs.append(res.stats["seconds"])
         pruned = plan_task(scene, formula, prune=True, time_budget=60.0)
         row = {
@@ -58,6 +60,7 @@ def bench(runs: int = 7, reference: bool = False) -> dict:
             "transfers": len(res.plan.transfers),
             "seconds": statistics.median(secs),
             "seconds_min": min(secs),
+            "cpu_seconds": statistics.median(cpu),
             "pruned_plan_edges": pruned.plan.edges,
             "thesis": TABLE_6_1[k],
         }
@@ -89,14 +92,14 @@ def bench(runs: int = 7, reference: bool = False) -> dict:
 def render(data: dict) -> str:
     lines = [f"planner: thesis tasks 1-4 on the assistive scene (median of {data['runs']} runs; "
              "time = automaton + product search)", ""]
-    head = (f"{'task':>4}  {'states/edges':>12}  {'pruned':>8}  {'explored':>8}  {'plan edges':>10}  {'time':>9}"
+    head = (f"{'task':>4}  {'states/edges':>12}  {'pruned':>8}  {'explored':>8}  {'plan edges':>10}  {'time':>9}  {'cpu':>8}"
             f"   | thesis: {'states/edges':>12}  {'explored':>8}  {'time':>7}")
     lines += [head, "-" * len(head)]
     for r in data["tasks"]:
         t = r["thesis"]
         lines.append(
             f"{r['task']:>4}  {r['states']:>5}/{r['edges']:<6}  {r['pruned_states']:>3}/{r['pruned_edges']:<4}"
-            f"  {r['explored']:>8}  {r['plan_edges']:>10}  {r['seconds'] * 1000:>6.1f} ms"
+            f"  {r['explored']:>8}  {r['plan_edges']:>10}  {r['seconds'] * 1000:>6.1f} ms  {r['cpu_seconds'] * 1000:>5.1f} ms"
             f"   |         {t['states']:>5}/{t['edges']:<6}  {t['explored']:>8}  {t['seconds']:>5.2f} s"
         )
     if any("reference" in r for r in data["tasks"]):
@@ -105,7 +108,8 @@ def render(data: dict) -> str:
             ref = r["reference"]
             lines.append(f"  task {r['task']}: {ref['explored']:>7} product nodes explored, plan edges {ref['plan_edges']}, "
                          f"{ref['seconds']:.2f} s")
-    lines += ["", "explored = decision points expanded by the A* search over macro edges (the thesis counts product nodes)",
+    lines += ["", "time = wall-clock median (stats.seconds); cpu = process CPU time median (steadier on a busy machine)",
+              "explored = decision points expanded by the A* search over macro edges (the thesis counts product nodes)",
               "pruned = automaton after dropping edges that need one object in two labels (§7.2); plans equally long",
               "", "abstraction growth when every region is split into k locations (§5.1), task 1:", ""]
     head = (f"{'k':>2}  {'locations':>9}  {'abstraction nodes':>17}  {'plan edges':>10}  {'explored':>8}  {'time':>9}"
