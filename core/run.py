@@ -65,7 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 @contextlib.contextmanager
-def _quiet_stdout():
+def quiet_stdout():
     """Send anything libraries print while planning and executing (solver chatter) to stderr, both
     Python-level and C-level (file descriptor 1), so that ``--json`` output stays parseable."""
     sys.stdout.flush()
@@ -176,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
                   "(python -m core.plan) but not executed", file=sys.stderr)
             return EXIT_BAD_INPUT
         config = replace(ExecutionConfig(), action_time_limit=args.action_time_limit)
-        with _quiet_stdout():
+        with quiet_stdout():
             planning, execution = run(scene, args.formula, args.prune, args.time_budget, config)
     except TaskError as e:
         print(f"error: invalid formula: {e.message}", file=sys.stderr)

@@ -16,6 +16,7 @@ import time
 
 from core.executor import Executor
 from core.planner import plan_task
+from core.run import quiet_stdout
 from core.scene import REGION_SHAPES, load_scene
 from core.sim import SimWorld
 
@@ -70,7 +71,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.runs < 1:
         p.error("--runs must be at least 1")
     try:
-        r = measure(args.task, args.regions, args.runs, record=not args.no_trace)
+        with quiet_stdout():
+            r = measure(args.task, args.regions, args.runs, record=not args.no_trace)
     except RuntimeError as e:
         print(f"error: {e}")
         return 1

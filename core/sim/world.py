@@ -490,8 +490,8 @@ class SimWorld:
 
     def finger_contacts(self, name: str) -> tuple[bool, bool]:
         """Whether each finger tip touches cuboid ``name``."""
-        partners = self._partners(self._ids.object_geom[self._check_object(name)])
-        return tuple(bool(np.isin(pads, partners).any()) for pads in self._ids.finger_geoms)
+        partners = set(self._partners(self._ids.object_geom[self._check_object(name)]).tolist())
+        return tuple(any(p in partners for p in pads) for pads in self._ids.finger_geoms)
 
     def on_table(self, name: str) -> bool:
         """Whether cuboid ``name`` touches the table top."""
