@@ -122,3 +122,17 @@ def test_the_cone_constraints_hold_within_1_mm(run):
     worst = run.result.min_signed_distance
     bad = {k: v for k, v in worst.items() if v < DISTANCE_FLOOR and k in BOUNDARY_RIDERS}
     assert not bad, f"signed distances below -1 mm (point-cone) or -1 mrad (line-cone): {bad}"
+
+
+def test_the_grasp_holds_from_grasp_to_place(run):
+    """No slipping: the held cuboid stays within 1 cm of where it sat in the gripper at the grasp."""
+    trace = run.result.trace
+    a, objects = trace.arrays, trace.meta["objects"]
+    events = [e for e in trace.events if e["kind"] in ("grasp", "place")]
+    assert [e["kind"] for e in events] == ["grasp", "place"] * (len(events) // 2)
+    for grasp, place in zip(events[::2], events[1::2]):
+        i0, i1 = np.searchsorted(a["time"], grasp["time"]), np.searchsorted(a["time"], place["time"]) - 1
+        j = objects.index(grasp["object"])
+        rel = np.einsum("nji,nj->ni", a["ee_rotation"][i0:i1], a["object_position"][i0:i1, j] - a["ee_position"][i0:i1])
+        drift = np.linalg.norm(rel - rel[0], axis=1).max()
+        assert drift < 0.01, f"the {grasp['object']} slipped {drift * 1000:.1f} mm in the gripper"
