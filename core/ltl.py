@@ -211,7 +211,10 @@ def parse_task(text: str, scene=None, seconds: float = GUARD_SECONDS) -> spot.fo
 
 
 _CHILD = r"""
-import sys, spot
+import resource, sys
+memory = int(sys.argv[3])
+resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
+import spot
 f = spot.formula(sys.stdin.read())
 level, want = sys.argv[1], sys.argv[2]
 cls = "G" if f.is_syntactic_guarantee() else spot.mp_class(f)
@@ -227,20 +230,14 @@ def _guarded(f: spot.formula, translate: bool, level: str = "high", seconds: flo
     Returns (Manna-Pnueli class, automaton or None); raises TaskError when the limits are hit.
     """
 
-    def limit():  # pragma: no cover - runs in the child
-        import resource
-
-        resource.setrlimit(resource.RLIMIT_AS, (GUARD_MEMORY, GUARD_MEMORY))
-
     what = "automaton" if translate else "classification"
     try:
         out = subprocess.run(
-            [sys.executable, "-c", _CHILD, level, "translate" if translate else "classify"],
+            [sys.executable, "-c", _CHILD, level, "translate" if translate else "classify", str(GUARD_MEMORY)],
             input=str(f),
             capture_output=True,
             text=True,
             timeout=seconds,
-            preexec_fn=limit,
         )
     except subprocess.TimeoutExpired:
         raise TaskError(
