@@ -224,7 +224,7 @@ if want == "translate" and cls in "BG":
 """
 
 
-def _guarded(f: spot.formula, translate: bool, level: str = "high", seconds: float = GUARD_SECONDS):
+def _guarded(f: spot.formula, translate: bool, level: str = "medium", seconds: float = GUARD_SECONDS):
     """Classify (and translate) ``f`` in a child process limited in time and memory.
 
     Returns (Manna-Pnueli class, automaton or None); raises TaskError when the limits are hit.
@@ -330,12 +330,15 @@ class Automaton:
     # ---- construction ----
     @classmethod
     def from_formula(
-        cls, formula: str | spot.formula, prune: bool = False, level: str = "high", seconds: float = GUARD_SECONDS
+        cls, formula: str | spot.formula, prune: bool = False, level: str = "medium", seconds: float = GUARD_SECONDS
     ) -> "Automaton":
         """Spot's deterministic state-based Büchi automaton of ``formula`` (optionally pruned).
 
-        ``level`` is Spot's optimisation level ("high", the default of ``spot.translate``,
-        "medium" or "low"); ``seconds`` bounds the translation of a large formula.
+        ``level`` is Spot's optimisation level: "high" (the default of ``spot.translate``),
+        "medium" or "low". We default to "medium": on the thesis's tasks 1-4 it yields exactly the
+        automata sizes of Table 6.1 (3/5, 8/20, 4/7, 28/218, checked in the tests) at a fifth of the
+        translation time (task 4: about 7 ms instead of 38 ms). ``seconds`` bounds the translation
+        of a large formula.
         """
         f = formula if isinstance(formula, spot.formula) else parse_formula(formula)
         if temporal_operators(f) <= IN_PROCESS_OPERATORS:
