@@ -115,6 +115,14 @@ def _urdf_spec() -> tuple[mujoco.MjSpec, str]:
     return mujoco.MjSpec.from_string(text), str(mesh_dir)
 
 
+def _set_damping(joint, value: float) -> None:
+    """Viscous joint damping (MuJoCo 4 stores polynomial coefficients, earlier versions a scalar)."""
+    if np.ndim(joint.damping):
+        joint.damping = np.r_[value, np.zeros(len(joint.damping) - 1)]
+    else:
+        joint.damping = value
+
+
 def _tip_pad(mesh_file: str, thickness: float) -> tuple[np.ndarray, np.ndarray]:
     """Centre and half sizes of a finger-tip pad, in the tip link frame.
 
@@ -139,7 +147,7 @@ def build_spec(scene: Scene, config: SimConfig = SimConfig()) -> mujoco.MjSpec:
     opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     opt.impratio = config.impratio
     opt.noslip_iterations = config.noslip_iterations
-    if config.sleep:
+    if config.sleep and hasattr(mujoco.mjtEnableBit, "mjENBL_SLEEP"):  # MuJoCo >= 3.4
         opt.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
@@ -181,8 +189,9 @@ def _edit_robot(spec: mujoco.MjSpec, scene: Scene, config: SimConfig, mesh_dir: 
         spec.body(link).add_joint(
             name=jname, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
             range=[config.finger_open, config.finger_closed],
-            armature=config.finger_armature, damping=[config.finger_damping, 0.0, 0.0],
+            armature=config.finger_armature,
         )
+        _set_damping(spec.joint(jname), config.finger_damping)
         act = spec.add_actuator(name=f"{jname}_servo", target=jname, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.set_to_position(kp=config.finger_kp)
         act.forcelimited = True
@@ -192,12 +201,15 @@ def _edit_robot(spec: mujoco.MjSpec, scene: Scene, config: SimConfig, mesh_dir: 
     for tip_joint, tip, joint in zip(TIP_JOINTS, FINGER_TIPS, FINGER_JOINTS):
         spec.body(tip).add_joint(
             name=tip_joint, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1], range=[0.0, 2.0],
-            armature=config.finger_armature, damping=[config.finger_damping, 0.0, 0.0],
+            armature=config.finger_armature,
         )
+        _set_damping(spec.joint(tip_joint), config.finger_damping)
         eq = spec.add_equality(
             name=f"{tip_joint}_coupling", type=mujoco.mjtEq.mjEQ_JOINT, name1=tip_joint, name2=joint, solref=[0.005, 1.0],
         )
-        eq.data = np.r_[0.0, config.tip_coupling, np.zeros(8), 1.0, 0.0]
+        data = np.zeros(len(eq.data))
+        data[:2] = 0.0, config.tip_coupling  # polycoef: q_tip = tip_coupling * q_finger
+        eq.data = data
     # The two fingers move as one (a symmetric gripper): without the coupling the pinched cuboid and
     # both torque-saturated fingers could drift sideways together under any lateral load.
     spec.add_equality(
@@ -207,7 +219,7 @@ def _edit_robot(spec: mujoco.MjSpec, scene: Scene, config: SimConfig, mesh_dir: 
     for jname in ARM_JOINTS:
         joint = spec.joint(jname)
         joint.armature = config.arm_armature
-        joint.damping = [config.arm_damping, 0.0, 0.0]
+        _set_damping(joint, config.arm_damping)
         pos = spec.add_actuator(name=f"{jname}_pos", target=jname, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         pos.set_to_position(kp=config.arm_kp)
         vel = spec.add_actuator(name=f"{jname}_vel", target=jname, trntype=mujoco.mjtTrn.mjTRN_JOINT)
