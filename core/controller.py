@@ -12,6 +12,13 @@ Stop criteria (Table 6.3): ``converged`` once the task error norm is at or below
 ``stalled`` once the change of the task error between two steps, ||x~_k - x~_(k-1)||, has stayed
 below the stability threshold for 100 consecutive steps without converging (a local minimum), or
 after ``max_steps``. ``infeasible`` / ``solver_error`` report a failed QP with the reason.
+
+Two additions to the thesis's controller (ours, both in :class:`~core.params.ControllerParams`):
+the commanded joint velocity may change by at most ``max_acceleration * T`` per period (dropped for
+a step in which it would make the QP infeasible), so a servoed arm can follow the command while it
+rides a constraint boundary — without it the MuJoCo arm overshot the line-cone and point-cone
+boundaries by up to 3 mrad / 2 mm; and the relaxed region of interest is centred for the held
+*object* (see :meth:`MotionController._grasp_offset`).
 """
 
 from __future__ import annotations
@@ -90,6 +97,7 @@ class MotionController:
         self.region_of_interest: PyramidTrunk | ConeTrunk | None = None
         self.steps = 0
         self._qp: ControlQP | None = None
+        self._qdot_prev = np.zeros(6)  # last commanded joint velocity, kept across actions
 
     # ---- set-up --------------------------------------------------------------------------------
     def begin(self, action: ExecutedAction, q: np.ndarray, world: WorldState) -> None:
@@ -105,6 +113,7 @@ class MotionController:
         self.objective = None
         self._qp = None
         if spec.objective is None:
+            self._qdot_prev[:] = 0.0  # grasp and place hold the arm still
             return
         q = np.asarray(q, dtype=float)
         ee = self.robot.forward(q)
@@ -145,6 +154,7 @@ class MotionController:
         self._prev = np.zeros(self.objective.size)
         self._diff = np.zeros(self.objective.size)
         self._damping = self.params.damping * np.eye(6)
+        self._smooth = self.params.smoothing * np.eye(6)
 
     def _limits(self) -> list:
         r, cp = self.robot, self.cp
@@ -156,7 +166,7 @@ class MotionController:
 
     def _region(self, action, ee, world):
         plane = target_plane(action.location, world, self.scene)
-        centre = world.region(action.location)
+        centre = world.region(action.location) + self._grasp_offset(ee, world)
         cp = self.cp
         if self.scene.region_shape == "square":
             self.region_of_interest = PyramidTrunk.around(plane, centre, self.scene.target_side, ee.position, margin=cp.region_margin,
@@ -165,6 +175,21 @@ class MotionController:
         self.region_of_interest = ConeTrunk.around(plane, centre, self.scene.target_radius, ee.position, margin=cp.region_margin,
                                                            anchor=self.params.error_norm)
         return PointCone(self.region_of_interest, cp.point_cone_eta)
+
+    def _grasp_offset(self, ee, world: WorldState) -> np.ndarray:
+        """Horizontal offset of the end-effector from the held object's centre (ours).
+
+        §6.3.1 sizes the relaxed target (L_d, r_d) for the *object's* centre; a real grasp holds it
+        a few mm off the end-effector, so the region of interest is shifted by that offset and the
+        object, not the end-effector, lands inside the target. Only a tracked object (its centre
+        within one cuboid side of the end-effector) counts; otherwise no shift.
+        """
+        held = world.held
+        if held is None or held not in world.objects:
+            return np.zeros(3)
+        offset = ee.position - world.objects[held][:3, 3]
+        offset[2] = 0.0
+        return offset if float(np.linalg.norm(offset)) < world.object_size else np.zeros(3)
 
     def _bases(self, world: WorldState) -> np.ndarray:
         return np.array([world.object_base(n) for n in self._cyl_names]).reshape(-1, 3)
@@ -214,6 +239,7 @@ class MotionController:
         if self.action is None:
             raise ControlError("step() before begin(): start an action first")
         if self.objective is None:
+            self._qdot_prev[:] = 0.0
             return StepResult(np.zeros(6), "converged", 0.0, {}, f"{self.action}: gripper action, the arm does not move")
         q = np.asarray(q, dtype=float)
         ee = self.robot.forward(q)
@@ -226,19 +252,33 @@ class MotionController:
         qp.H += self._damping  # H = J^T J + lambda I
         np.dot(Jt, err, out=qp.g)
         qp.g *= p.gain  # g = eta J^T x~
+        if p.smoothing:  # + mu ||qdot - qdot_prev||^2
+            qp.H += self._smooth
+            qp.g -= p.smoothing * self._qdot_prev
         for c, W, lo, hi in self._views:
             c.write(ee, W, lo, hi)
         qp.box_lo.fill(-INF)
         qp.box_hi.fill(INF)
         for lim in self.limits:
             lim.bounds(q, qp.box_lo, qp.box_hi)
-        res = qp.solve()
+        if p.max_acceleration:
+            dv = p.max_acceleration * p.period
+            box = qp.box_lo.copy(), qp.box_hi.copy()
+            np.maximum(qp.box_lo, np.minimum(self._qdot_prev - dv, box[1]), out=qp.box_lo)
+            np.minimum(qp.box_hi, np.maximum(self._qdot_prev + dv, box[0]), out=qp.box_hi)
+            res = qp.solve()
+            if res.status != "solved":  # cannot slow down in time: drop the acceleration bound this step
+                qp.box_lo[:], qp.box_hi[:] = box
+                res = qp.solve()
+        else:
+            res = qp.solve()
         self.steps += 1
         norm = math.sqrt(float(err @ err))
         distances = self.distances()
         if res.status != "solved":
             why = self._infeasibility() if res.status == "infeasible" else res.message
             return StepResult(np.zeros(6), res.status, norm, distances, f"{self.action}: QP {res.status} at step {self.steps}: {why}")
+        self._qdot_prev[:] = res.x
         status, message = self._stop(err, norm)
         return StepResult(res.x.copy(), status, norm, distances, message)
 

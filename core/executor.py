@@ -353,6 +353,9 @@ class Executor:
     def _begin(self, action: ExecutedAction) -> StepReport | None:
         self._started = True
         self.records.append(ActionRecord(self.index, action, self.world.time))
+        if action.kind.is_gripper:  # the arm stops where it is (no catching up with a set point ahead of it)
+            self.controller.begin(action, self.world.q, self.world_state())
+            self.world.sync_reference()
         if action.kind is ActionKind.GRASP:
             self.world.set_gripper(True)
             self._phase_end = self.world.time + self.config.grasp_seconds

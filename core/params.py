@@ -52,6 +52,8 @@ class ControllerParams:
     stability_count: int = 100  # maximal stability counter
     max_steps: int = 12_000  # time limit per action: 60 s of 5 ms steps (ours)
     solver: str = "osqp"  # "osqp" (default, the thesis's design) or "daqp"
+    smoothing: float = 0.0  # mu of mu ||qdot - qdot_prev||^2 added to eq. (4.1) (ours)
+    max_acceleration: float = 10.0  # rad/s^2 bound on |qdot - qdot_prev| / T, 0 = none (ours)
 
     def stability(self, objective_kind: str) -> float:
         return self.pose_stability if objective_kind == "pose" else self.plane_stability

@@ -13,7 +13,6 @@ from core.steps import ActionKind
 pytestmark = pytest.mark.sim
 FLOOR = -1e-3
 OFFSET = 0.12
-CONE_CONSTRAINTS = ("approach_cone", "point_cone")  # see test_executor_tasks.BOUNDARY_RIDERS
 
 
 def _executor(shape: str) -> Executor:
@@ -65,11 +64,11 @@ def test_moving_the_target_region_mid_relaxed_hold(shape):
     # inside the moved region, and no longer inside where the region was
     assert np.abs(pos[:2] - moved[:2]).max() < half
     assert np.linalg.norm(pos[:2] - moved[:2]) < np.linalg.norm(pos[:2] - old[:2])
-    # the region of interest was rebuilt around the moved centre
+    # the region of interest was rebuilt around the moved centre (shifted by the grasp offset, < 1 cm)
     rois = [e for e in ex.trace.events if e["kind"] == "region_of_interest"]
-    assert any(np.allclose(e["center"][:2], moved[:2]) for e in rois)
+    assert any(np.linalg.norm(np.asarray(e["center"][:2]) - moved[:2]) < 0.01 for e in rois)
     after = {k: float(np.nanmin(v[i_move:])) for k, v in ex.trace.arrays.items() if k.startswith("d:") and np.isfinite(v[i_move:]).any()}
-    bad = {k: v for k, v in after.items() if v < FLOOR and k[2:] not in CONE_CONSTRAINTS}
+    bad = {k: v for k, v in after.items() if v < FLOOR}
     assert not bad
 
 

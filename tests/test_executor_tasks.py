@@ -112,12 +112,6 @@ def test_no_collision_constraint_is_violated(run):
     assert not bad, f"signed distances below -1 mm: {bad}"
 
 
-@pytest.mark.xfail(
-    reason="closed loop on MuJoCo: the controller's joint velocities reverse sign between 5 ms steps while it rides "
-    "the line-cone / point-cone boundary, the torque-limited servos lag, and the boundary is overshot by 1-3 mrad "
-    "(line-cone) and up to 2 mm (point-cone); reported to the lead",
-    strict=False,
-)
 def test_the_cone_constraints_hold_within_1_mm(run):
     worst = run.result.min_signed_distance
     bad = {k: v for k, v in worst.items() if v < DISTANCE_FLOOR and k in BOUNDARY_RIDERS}
