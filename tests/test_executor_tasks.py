@@ -14,15 +14,11 @@ import pytest
 
 from core.executor import Executor, region_of
 from core.ltl import Automaton
-from core.planner import plan_task
+from core.planner import THESIS_TASKS, plan_task
 from core.scene import INTER, load_scene
 from core.steps import ActionKind
 
-TASKS = {
-    1: "F(meat.heat & salad.pers & X F meat.pers)",
-    2: "F(book.book & !salad.pers & !meat.heat & X F(book.book & F salad.pers & F meat.heat & "
-    "X F(book.book & salad.pers & X F(salad.pers & meat.pers))))",
-}
+TASKS = {k: THESIS_TASKS[k] for k in (1, 2)}
 CASES = [(task, shape) for task in TASKS for shape in ("square", "circle")]
 DISTANCE_FLOOR = -1e-3
 """No signed distance (m) below -1 mm; the line-cone value is an angle: no more than 1 mrad past its limit."""

@@ -15,16 +15,12 @@ import statistics
 import time
 
 from core.executor import Executor
-from core.planner import plan_task
+from core.planner import THESIS_TASKS, plan_task
 from core.run import quiet_stdout
 from core.scene import REGION_SHAPES, load_scene
 from core.sim import SimWorld
 
-TASKS = {
-    1: "F(meat.heat & salad.pers & X F meat.pers)",
-    2: "F(book.book & !salad.pers & !meat.heat & X F(book.book & F salad.pers & F meat.heat & "
-    "X F(book.book & salad.pers & X F(salad.pers & meat.pers))))",
-}
+TASKS = THESIS_TASKS
 GOAL = 10.0
 
 
