@@ -12,6 +12,8 @@ which reports the problem in the page.
 from __future__ import annotations
 
 import functools
+from collections import deque
+import os
 import logging
 import threading
 import time
@@ -26,7 +28,8 @@ from core.scene import Scene
 from studio import fragments
 from studio.automaton_view import automaton_svg, graph_from_automaton
 from studio.execution import LiveRun, Snapshot, StepReport
-from studio.panels import DISTANCE_SERIES, PLOT_WINDOW, SPEEDS, build_panels
+from studio.panels import SPEEDS, build_panels
+from studio.plots import LivePlots
 from studio.planning import PlanningJob, PlanningOutcome
 from studio.primitives import PrimitiveView
 from studio.robot_view import RobotView
@@ -37,12 +40,15 @@ from studio.tasks import preset_by_title
 
 log = logging.getLogger("studio")
 
-FPS = 40.0
-"""Stream loop rate (frames per second pushed to the browsers)."""
+FPS = float(os.environ.get("STUDIO_FPS", "40"))
+"""Stream loop rate (frames per second pushed to the browsers); ``STUDIO_FPS`` overrides."""
 PLOT_HZ = 8.0
 TRAIL_MIN_STEP = 0.004
 """Metres the end-effector must move before a new trail point is recorded."""
 TRAIL_MAX_POINTS = 4000
+TRAIL_PERIOD = 0.25
+"""Seconds between two re-sends of the trail (it grows; re-sending it every frame costs the page)."""
+TRAIL_COLOUR = (230, 0, 150)
 MAX_FORMULA_CHARS = 2000
 
 
@@ -81,11 +87,13 @@ class Studio:
         self.outcome: PlanningOutcome | None = None
         self.plan = None
         self.plan_placement: dict | None = None
+        self.plan_count = 0
         self.automata: dict[bool, Automaton] = {}
         self._lock = threading.RLock()
         self._stop = threading.Event()
         self.frames_sent = 0
         self.last_report: StepReport | None = None
+        self._reports: deque[tuple[LiveRun | None, StepReport]] = deque()
 
         self.region_centres = {loc.name: np.array(loc.center, dtype=float) for loc in scene.locations}
         self.object_positions = {
@@ -104,7 +112,7 @@ class Studio:
         self.trail: list[np.ndarray] = []
         self.trail_handle = None
         self._trail_sent = 0
-        self.samples: dict[str, list[float]] = {}
+        self._trail_time = 0.0
         self._last_plot = 0.0
         self._last_action: int | None = -1
         self._last_q: np.ndarray | None = None
@@ -114,6 +122,7 @@ class Studio:
         server.initial_camera.position = (1.55, -1.05, 1.15)
         server.initial_camera.look_at = (0.15, 0.0, 0.05)
         self.ui = build_panels(server, scene, speed if speed in SPEEDS else 1.0)
+        self.plots = LivePlots(server.gui, self.ui.plots_tab)
         self._wire()
         self._set_buttons()
 
@@ -276,6 +285,7 @@ class Studio:
             self._draw_automaton()
             return
         self.plan = r.plan
+        self.plan_count += 1
         self.plan_placement = out.placement
         self.ui.planning_text.content = ""
         self._stats_text = stat_text
@@ -289,7 +299,9 @@ class Studio:
     def _render_plan(self, current: int | None, done_upto: int) -> None:
         if self.plan is None:
             return
-        self.ui.plan_view.content = fragments.plan_view(self.plan.summary(), list(self.plan.actions), current, done_upto, self._stats_text)
+        self.ui.plan_view.content = fragments.plan_view(
+            self.plan.summary(), list(self.plan.actions), current, done_upto, self._stats_text, self.plan_count
+        )
 
     def _draw_automaton(self) -> None:
         if self.outcome is None or self.outcome.result is None:
@@ -363,7 +375,7 @@ class Studio:
             self.live = LiveRun(runner, self._run_report, speed=self.speed)
             self.trail.clear()
             self._trail_sent = -1
-            self.samples.clear()
+            self.plots.clear()
         return self.live
 
     def press_run(self) -> None:
@@ -394,7 +406,7 @@ class Studio:
         self._restore_start_positions()
         self.trail.clear()
         self._trail_sent = -1
-        self.samples.clear()
+        self.plots.clear()
         self._render_plan(None, 0)
         self._draw_automaton()
         if self.machine.phase is Phase.READY:
@@ -430,25 +442,45 @@ class Studio:
             self._say_run("ready", f"{shape} regions: press Run or Step")
         self._mark_dirty()
 
-    def _run_report(self, report: StepReport) -> None:
-        """From the simulation thread: an action finished, the run ended or failed."""
-        with self._lock:
-            self.last_report = report
-            if report.status == "action_done":
-                self.machine.fire(Event.ACTION_DONE)
-                if self.machine.phase is Phase.PAUSED:
-                    self._say_run("paused", f"action {report.action_index + 1 if report.action_index is not None else ''} done: "
-                                  "press Step for the next or Run")
-            elif report.status == "done":
-                self.machine.fire(Event.DONE)
-                t = self.live.sim_time if self.live else 0.0
-                self._say_run("succeeded", f"the task is done: {len(self.plan.actions)} actions in {t:.1f} simulated seconds",
-                              report.message)
-            elif report.status == "failed":
-                self.machine.fire(Event.FAIL)
-                self._say_run("failed", report.message or "the run failed",
-                              "press Reset to start again, or Plan again from the current state")
-            self._set_buttons()
+    def _run_report(self, live: LiveRun, report: StepReport) -> None:
+        """From the simulation thread: queue the report; :meth:`pump` handles it (never block the
+        simulation on the studio's lock: a Plan or Reset holding it waits for that thread to stop)."""
+        self._reports.append((live, report))
+
+    def pump(self) -> None:
+        """Handle the queued run reports (action finished, run done, failure) on the caller's thread."""
+        while self._reports:
+            live, report = self._reports.popleft()
+            with self._lock:
+                if live is None or live is not self.live:  # a report of a run that was reset or replaced
+                    continue
+                self._handle_report(report)
+
+    def _handle_report(self, report: StepReport) -> None:
+        """Move the state machine on a run report and say it in the page."""
+        self.last_report = report
+        try:
+            self._apply_report(report)
+        except Refused:  # e.g. a report racing a Pause or a Plan: the phase the user chose stands
+            log.info("run report %s ignored in phase %s", report.status, self.machine.phase.value)
+        self._set_buttons()
+
+    def _apply_report(self, report: StepReport) -> None:
+        if report.status == "action_done":
+            self.machine.fire(Event.ACTION_DONE)
+            if self.machine.phase is Phase.PAUSED:
+                self._say_run("paused", f"action {report.action_index + 1 if report.action_index is not None else ''} done: "
+                              "press Step for the next or Run")
+        elif report.status == "done":
+            self.machine.fire(Event.DONE)
+            t = self.live.sim_time if self.live else 0.0
+            self._say_run("succeeded", f"the task is done: {len(self.plan.actions)} actions in {t:.1f} simulated seconds",
+                          report.message)
+        elif report.status == "failed":
+            self.machine.fire(Event.FAIL)
+            self._say_run("failed", report.message or "the run failed",
+                          "press Reset to start again, or Plan again from the current state")
+        self._set_buttons()
 
     def _close_live(self) -> None:
         if self.live is not None:
@@ -541,6 +573,7 @@ class Studio:
 
     def tick(self) -> None:
         """Push the current state to every browser (one frame)."""
+        self.pump()
         with self._lock:
             live = self.live
         snap = live.snapshot() if live is not None else self.static_snapshot()
@@ -582,16 +615,16 @@ class Studio:
                 self.trail_handle = None
             self._trail_sent = -1
             return
-        if len(self.trail) == self._trail_sent:
+        now = time.perf_counter()
+        if len(self.trail) == self._trail_sent or now - self._trail_time < TRAIL_PERIOD:
             return
         pts = np.asarray(self.trail, dtype=np.float32)
         segs = np.stack([pts[:-1], pts[1:]], axis=1)
-        if self.trail_handle is None:
-            self.trail_handle = self.server.scene.add_line_segments("/trail", segs, (255, 0, 160), thickness=3.0, thickness_units="screen")
-        else:
-            self.trail_handle.points = segs
-            self.trail_handle.colors = np.full(segs.shape, (255, 0, 160), dtype=np.uint8)
+        if self.trail_handle is not None:
+            self.trail_handle.remove()
+        self.trail_handle = self.server.scene.add_line_segments("/trail", segs, TRAIL_COLOUR, thickness=3.0, thickness_units="screen")
         self._trail_sent = len(self.trail)
+        self._trail_time = now
 
     def _update_trunk(self, snap: Snapshot) -> None:
         roi = snap.region_of_interest if self.ui.show_trunk.value else None
@@ -600,36 +633,28 @@ class Studio:
             return
         self._roi_key = key
         if self.trunk_handle is not None:
-            self.trunk_handle.remove()
+            for h in self.trunk_handle:
+                h.remove()
             self.trunk_handle = None
         if roi is None:
             return
         verts, faces = roi.mesh()
-        self.trunk_handle = self.server.scene.add_mesh_simple(
-            "/region_of_interest", np.asarray(verts, dtype=np.float32), np.asarray(faces, dtype=np.uint32),
-            color=(40, 150, 255), opacity=0.28, side="double", cast_shadow=False, receive_shadow=False,
+        verts, faces = np.asarray(verts, dtype=np.float32), np.asarray(faces, dtype=np.uint32)
+        api = self.server.scene
+        self.trunk_handle = (
+            api.add_mesh_simple("/region_of_interest/solid", verts, faces, color=(0, 140, 255), opacity=0.3,
+                                side="double", cast_shadow=False, receive_shadow=False),
+            api.add_mesh_simple("/region_of_interest/edges", verts, faces, color=(0, 90, 200), wireframe=True,
+                                cast_shadow=False, receive_shadow=False),
         )
 
     def _update_plots(self, snap: Snapshot, live: bool) -> None:
         now = time.perf_counter()
-        if not live or now - self._last_plot < 1.0 / PLOT_HZ:
+        if not live or now - self._last_plot < 1.0 / PLOT_HZ or self.plan is None or snap.action_index is None:
             return
         self._last_plot = now
-        s = self.samples
-        families = family_minima(snap.distances)
-        row = {"t": snap.time, **{name: families.get(name, np.nan) for name, _ in DISTANCE_SERIES}}
-        row["angle"] = np.degrees(snap.line_cone_angle) if snap.line_cone_angle is not None else np.nan
-        row["limit"] = np.degrees(snap.line_cone_limit) if snap.line_cone_limit is not None else np.nan
-        row["error"] = snap.task_error if snap.task_error is not None else np.nan
-        if s.get("t") and s["t"][-1] == row["t"]:
-            return
-        for k, v in row.items():
-            s.setdefault(k, []).append(float(v))
-            del s[k][:-PLOT_WINDOW]
-        t = np.asarray(s["t"])
-        self.ui.distances_plot.data = (t, *[np.asarray(s[name]) for name, _ in DISTANCE_SERIES])
-        self.ui.cone_plot.data = (t, np.asarray(s["angle"]), np.asarray(s["limit"]))
-        self.ui.error_plot.data = (t, np.asarray(s["error"]))
+        i = snap.action_index
+        self.plots.update(snap, f"Action {i + 1}: {self.plan.actions[i]}")
 
     def serve(self, stop: threading.Event | None = None) -> None:
         """The stream loop: one :meth:`tick` every 1/FPS seconds until ``stop`` is set."""
@@ -653,21 +678,3 @@ class Studio:
         self._stop.set()
         self.planning.cancel()
         self._close_live()
-
-
-def family_minima(distances: dict[str, float]) -> dict[str, float]:
-    """Minimum signed distance per plotted family, from constraint names (Table 6.2)."""
-    out: dict[str, float] = {}
-    for name, d in distances.items():
-        n = name.lower()
-        fam = (
-            "planes" if ("plane" in n or "wall" in n or "table" in n)
-            else "z-cylinder" if ("z_axis" in n or "z-axis" in n or "zaxis" in n)
-            else "centre line" if ("line" in n and "cone" not in n)
-            else "region" if ("cone" in n or "pyramid" in n or "trunk" in n or "region" in n)
-            else "objects" if ("cylinder" in n or "object" in n)
-            else None
-        )
-        if fam is not None:
-            out[fam] = min(out.get(fam, np.inf), float(d))
-    return out

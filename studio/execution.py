@@ -73,11 +73,11 @@ class Runner(Protocol):
 class LiveRun:
     """The background simulation thread around one runner.
 
-    ``on_report`` receives every non-``running`` :class:`StepReport` (action finished, run done,
-    failure) from the simulation thread.
+    ``on_report(live_run, report)`` receives every non-``running`` :class:`StepReport` (action
+    finished, run done, failure) from the simulation thread; it must not block.
     """
 
-    def __init__(self, runner: Runner, on_report: Callable[[StepReport], None], speed: float = 1.0):
+    def __init__(self, runner: Runner, on_report: Callable[["LiveRun", StepReport], None], speed: float = 1.0):
         self.runner = runner
         self.on_report = on_report
         self.speed = float(speed)
@@ -175,6 +175,6 @@ class LiveRun:
 
     def _notify(self, report: StepReport) -> None:
         try:
-            self.on_report(report)
+            self.on_report(self, report)
         except Exception:
             log.exception("run report handler failed")

@@ -62,11 +62,12 @@ def propositions(props_by_object: dict[str, list[str]]) -> str:
     return f'<div data-studio="propositions" style="font-size:0.85em;line-height:1.5">{rows}</div>'
 
 
-def plan_view(summary: str, actions: list[ExecutedAction], current: int | None, done_upto: int, stats: str) -> str:
+def plan_view(summary: str, actions: list[ExecutedAction], current: int | None, done_upto: int, stats: str,
+              plan_id: int = 0) -> str:
     """The plan: the transfers in words, then the action list with the current action highlighted."""
     lines = [f"<li>{html.escape(s)}</li>" for s in summary.splitlines() if s.strip()]
     out = [
-        f'<div data-studio="plan" style="{BOX};background:#f6f8fa;border:1px solid #e1e4e8">',
+        f'<div data-studio="plan" data-plan-id="{plan_id}" style="{BOX};background:#f6f8fa;border:1px solid #e1e4e8">',
         f'<div><b>Plan</b> ({len(lines)} transfer{"s" if len(lines) != 1 else ""}, {len(actions)} actions)</div>',
         f'<ol data-studio="transfers" style="margin:3px 0 4px 18px;padding:0">{"".join(lines)}</ol>',
         f'<div style="color:#555">{html.escape(stats)}</div>',

@@ -17,8 +17,6 @@ from studio import fragments
 from studio.tasks import CUSTOM, THESIS_TASKS
 
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0)
-PLOT_WINDOW = 600
-"""Samples kept in each live plot."""
 
 PRIMITIVES = {
     "planes": "walls and table planes",
@@ -61,32 +59,8 @@ class Panels:
     # left panel
     show_pruned: viser.GuiCheckboxHandle
     automaton: viser.GuiHtmlHandle
-    distances_plot: viser.GuiUplotHandle
-    cone_plot: viser.GuiUplotHandle
-    error_plot: viser.GuiUplotHandle
-
-
-def _plot(gui: viser.GuiApi, title: str, series: list[tuple[str, str]], y_label: str) -> viser.GuiUplotHandle:
-    t = np.zeros(1)
-    return gui.add_uplot(
-        data=(t, *[np.zeros(1) for _ in series]),
-        series=({"label": "t [s]"}, *[{"label": name, "stroke": colour, "width": 1.5} for name, colour in series]),
-        title=title,
-        scales={"x": {"time": False, "auto": True}, "y": {"auto": True}},
-        axes=({"label": "simulated time [s]"}, {"label": y_label}),
-        legend={"show": True},
-        aspect=1.6,
-    )
-
-
-DISTANCE_SERIES = [
-    ("planes", "#1f77b4"),
-    ("objects", "#ff7f0e"),
-    ("z-cylinder", "#2ca02c"),
-    ("centre line", "#9467bd"),
-    ("region", "#d62728"),
-]
-"""Plotted signed distances: the minimum over each family of the current action's constraints."""
+    plots_tab: object
+    """The Plots tab (a ``GuiTabHandle``): :class:`studio.plots.LivePlots` fills it."""
 
 
 def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panels:
@@ -140,10 +114,7 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
     with left.add_tab("Automaton", viser.Icon.SITEMAP):
         show_pruned = gui.add_checkbox("Show pruned automaton", False)
         automaton = gui.add_html('<div data-studio="automaton" style="color:#666">Plan a task to see its automaton.</div>')
-    with left.add_tab("Plots", viser.Icon.CHART_LINE):
-        distances_plot = _plot(gui, "Signed distances (current action)", DISTANCE_SERIES, "distance [m]")
-        cone_plot = _plot(gui, "Line-cone angle", [("angle", "#d62728"), ("limit", "#7f7f7f")], "angle [deg]")
-        error_plot = _plot(gui, "Task error", [("‖e‖", "#1f77b4")], "error")
+    plots_tab = left.add_tab("Plots", viser.Icon.CHART_LINE)
     left.dock_left()
     left.set_width(370)
 
@@ -151,5 +122,5 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
         preset, sentence, formula, task_error, prune, plan, cancel, progress, planning_text, plan_view,
         run, pause, step, reset, speed_dd, run_status, replan,
         regions, show_trunk, show_trail, drag_mode, rich_lighting, prims,
-        show_pruned, automaton, distances_plot, cone_plot, error_plot,
+        show_pruned, automaton, plots_tab,
     )

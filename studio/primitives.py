@@ -88,6 +88,9 @@ class PrimitiveView:
                 continue
             key = self._key(fam, items, snap)
             if key == self._keys[fam]:
+                if fam == "line_cone":  # the cone rides on the end-effector: move it, do not rebuild it
+                    for node in self._nodes[fam]:
+                        node.position = tuple(float(v) for v in snap.ee)
                 continue
             self.clear(fam)
             self._keys[fam] = key
@@ -107,7 +110,7 @@ class PrimitiveView:
             elif fam == "centre_line":
                 parts.append(tuple(np.round(g.point, 3)))
             elif fam == "line_cone":
-                parts.append(tuple(np.round(snap.ee, 3)))
+                parts.append((tuple(np.round(g[0], 4)), round(float(g[1]), 5)))
         return tuple(parts)
 
     def _draw(self, fam: str, items: list, snap):
@@ -130,14 +133,14 @@ class PrimitiveView:
                                            position=base + [0, 0, h / 2], opacity=0.25, cast_shadow=False, receive_shadow=False)
             elif fam == "z_cylinder":
                 b = np.asarray(g.axis.point, dtype=float)
-                yield api.add_cylinder(f"/primitives/z_cylinder/{i}", radius=g.radius, height=0.9, color=col,
-                                       position=(b[0], b[1], 0.45), opacity=0.2, cast_shadow=False, receive_shadow=False)
+                yield api.add_cylinder(f"/primitives/z_cylinder/{i}", radius=g.radius, height=0.7, color=col,
+                                       position=(b[0], b[1], 0.35), opacity=0.12, cast_shadow=False, receive_shadow=False)
             elif fam == "centre_line":
                 p, d = np.asarray(g.point, dtype=float), np.asarray(g.direction, dtype=float)
                 pts = np.array([[p - 0.05 * d, p + 0.45 * d]], dtype=np.float32)
                 yield api.add_line_segments(f"/primitives/centre_line/{i}", pts, col, thickness=4.0, thickness_units="screen")
             elif fam == "line_cone":
                 axis, angle = g
-                verts, faces = _cone_mesh(ee, axis, angle)
+                verts, faces = _cone_mesh(np.zeros(3), axis, angle)
                 yield api.add_mesh_simple(f"/primitives/line_cone/{i}", verts, faces, color=col, opacity=0.3, side="double",
-                                          cast_shadow=False, receive_shadow=False)
+                                          cast_shadow=False, receive_shadow=False, position=tuple(ee))

@@ -33,9 +33,14 @@ def studio(server):
     s.close()
 
 
-def wait_for(pred, timeout=30.0, what="condition"):
+def wait_for(pred, timeout=30.0, what="condition", studio=None):
+    """Poll ``pred``; with ``studio``, handle its run reports as the stream loop would."""
     t0 = time.monotonic()
-    while not pred():
+    while True:
+        if studio is not None:
+            studio.pump()
+        if pred():
+            return
         if time.monotonic() - t0 > timeout:
             raise AssertionError(f"timed out waiting for {what}")
         time.sleep(0.02)
@@ -114,7 +119,7 @@ def test_step_run_drag_and_reset(studio):
     plan(studio, THESIS_TASKS[0].formula)
     studio.commands["step"]()
     assert studio.machine.phase is Phase.STEPPING
-    wait_for(lambda: studio.machine.phase is Phase.PAUSED, what="one action")
+    wait_for(lambda: studio.machine.phase is Phase.PAUSED, what="one action", studio=studio)
     assert studio.live.snapshot().action_index == 1
     studio.tick()
     assert 'class="current" data-action="1"' in studio.ui.plan_view.content
@@ -137,7 +142,8 @@ def test_step_run_drag_and_reset(studio):
     studio.tick()
     studio._last_plot = 0.0
     studio.tick()
-    assert len(studio.ui.error_plot.data[0]) >= 2
+    assert len(studio.plots.handles["error"].data[0]) >= 2
+    assert "relaxed hold" in studio.plots.caption.content
     studio.commands["pause"]()
     assert studio.machine.phase is Phase.PAUSED
 
@@ -146,6 +152,16 @@ def test_step_run_drag_and_reset(studio):
     studio.tick()
     start = studio.scene.location(studio.scene.object(transfer.object).initial).center
     assert np.allclose(studio.handles.objects[transfer.object].position[:2], start[:2])
+
+
+def test_plan_pressed_during_a_run_replaces_it(studio):
+    plan(studio, THESIS_TASKS[0].formula)
+    studio.commands["run"]()
+    wait_for(lambda: studio.live.sim_time > 0.5, what="the run to start")
+    first = studio.plan_count
+    plan(studio, THESIS_TASKS[1].formula)  # the run's thread must not deadlock with the planner's
+    assert studio.machine.phase is Phase.READY and studio.plan_count == first + 1 and studio.live is None
+    assert "move the book from pers1 to book" in studio.ui.plan_view.content
 
 
 def test_region_shape_switch_and_replan_from_current_state(studio):

@@ -1,0 +1,143 @@
+"""``python -m studio.measure``: what the page sees, measured in Debian's chromium (software WebGL).
+
+* **Plan latency**: for each thesis task, the time from the Plan button's click (dispatched in the
+  page, ``performance.now()``) to the new plan appearing in the DOM (a MutationObserver), median of
+  ``--repeats`` presses.
+* **Frame rate** during a run of task 1: the page's rendering rate (``requestAnimationFrame``
+  callbacks per second) and the rate of websocket messages from the server that carry scene
+  updates (frames received per second).
+
+``--screenshots DIR`` also saves the two README pictures: the scene mid-run (relaxed hold, trunk
+visible) and the automaton panel. Prints one JSON object (``--json``) or a table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+from studio.browser import choose_task, launch_browser, open_page, studio_process
+from studio.tasks import THESIS_TASKS
+
+PLAN_LATENCY_JS = """(prev) => new Promise((resolve, reject) => {
+  const btn = [...document.querySelectorAll('button')].find(b => b.textContent.trim() === 'Plan');
+  const done = () => {
+    const el = document.querySelector('[data-studio=plan]');
+    return el && el.dataset.planId !== String(prev) ? el : null;
+  };
+  const t0 = performance.now();
+  const obs = new MutationObserver(() => {
+    const el = done();
+    if (el) { obs.disconnect(); resolve([performance.now() - t0, Number(el.dataset.planId)]); }
+  });
+  obs.observe(document.body, {childList: true, subtree: true, attributes: true});
+  setTimeout(() => { obs.disconnect(); reject(new Error('no plan within 30 s')); }, 30000);
+  btn.click();
+})"""
+
+RAF_JS = """(ms) => new Promise(resolve => {
+  let n = 0; const t0 = performance.now();
+  function f() { n++; if (performance.now() - t0 < ms) requestAnimationFrame(f); else resolve(n * 1000 / (performance.now() - t0)); }
+  requestAnimationFrame(f);
+})"""
+
+
+PRIMITIVE_LABELS = ("robot z-axis cylinder", "object centre line", "line-cone")
+
+
+def plan_id(page) -> int:
+    el = page.locator("[data-studio=plan]")
+    return int(el.get_attribute("data-plan-id")) if el.count() else -1
+
+
+def measure(url: str, repeats: int, shots: Path | None, width: int, height: int, primitives=()) -> dict:
+    from playwright.sync_api import sync_playwright
+
+    out: dict = {"viewport": [width, height], "plan_latency_ms": {}, "renderer": "SwiftShader (software WebGL)"}
+    with sync_playwright() as p:
+        browser = launch_browser(p)
+        page = open_page(browser, url, width, height)
+        ws_frames = []
+        page.on("websocket", lambda ws: ws.on("framereceived", lambda _payload: ws_frames.append(time.perf_counter())))
+        page.reload()
+        page.get_by_role("button", name="Plan", exact=True).wait_for(timeout=60_000)
+        time.sleep(2.0)
+        out["idle_render_fps"] = round(page.evaluate(RAF_JS, 3000), 1)
+        for task in THESIS_TASKS:
+            choose_task(page, task.title)
+            times = []
+            for _ in range(repeats):
+                ms, _ = page.evaluate(PLAN_LATENCY_JS, plan_id(page))
+                times.append(ms)
+            out["plan_latency_ms"][task.title] = {"median": round(statistics.median(times), 1), "max": round(max(times), 1)}
+
+        # a run of task 1: render rate and update rate while the arm moves
+        choose_task(page, "Task 1")
+        page.evaluate(PLAN_LATENCY_JS, plan_id(page))
+        page.get_by_role("tab", name="View").click()
+        for label in primitives:
+            page.get_by_label(label).check()
+        page.get_by_role("tab", name="Run").click()
+        page.get_by_role("button", name="Run", exact=True).click()
+        page.locator("[data-studio=run-status][data-phase=running]").wait_for(timeout=20_000)
+        time.sleep(1.0)
+        n0, t0 = len(ws_frames), time.perf_counter()
+        out["run_render_fps"] = round(page.evaluate(RAF_JS, 4000), 1)
+        out["run_update_frames_per_s"] = round((len(ws_frames) - n0) / (time.perf_counter() - t0), 1)
+        if shots is not None:
+            shots.mkdir(parents=True, exist_ok=True)
+            close = page.locator(".mantine-Notification-closeButton")
+            if close.count():
+                close.first.click()
+            page.locator("input[role=combobox]:visible").first.click()  # the Speed select of the Run tab
+            page.get_by_role("option", name="0.25×", exact=True).click()
+            page.locator("[data-studio=plan] .current", has_text="relaxed hold").wait_for(state="attached", timeout=120_000)
+            time.sleep(0.8)
+            page.get_by_role("button", name="Pause", exact=True).click()
+            time.sleep(1.0)
+            page.screenshot(path=str(shots / "studio-run.png"))
+            page.get_by_role("button", name="Run", exact=True).click()
+            time.sleep(2.0)
+            page.get_by_role("tab", name="Plots").click()
+            time.sleep(1.0)
+            page.screenshot(path=str(shots / "studio-plots.png"))
+            choose_task(page, "Task 2")
+            page.evaluate(PLAN_LATENCY_JS, plan_id(page))
+            page.get_by_role("tab", name="Automaton").click()
+            time.sleep(0.5)
+            page.locator("[data-studio=automaton]").screenshot(path=str(shots / "studio-automaton.png"))
+        browser.close()
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m studio.measure", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeats", type=int, default=5, help="Plan presses per task (median reported)")
+    ap.add_argument("--speed", default="1", help="simulation speed of the measured run")
+    ap.add_argument("--regions", choices=("square", "circle"), default="square")
+    ap.add_argument("--screenshots", type=Path, default=None, help="save the README screenshots here")
+    ap.add_argument("--size", default="1600x900", help="browser viewport WxH")
+    ap.add_argument("--primitives", action="store_true", help="show the z-axis cylinder, centre line and line-cone during the run")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    w, h = (int(v) for v in args.size.lower().split("x"))
+    with studio_process("--speed", args.speed, "--regions", args.regions) as (url, _proc):
+        out = measure(url, args.repeats, args.screenshots, w, h,
+                      PRIMITIVE_LABELS if args.primitives else ())
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"viewport {w}x{h}, {out['renderer']}")
+        print(f"render rate idle {out['idle_render_fps']} fps, during a run {out['run_render_fps']} fps; "
+              f"scene updates received during a run {out['run_update_frames_per_s']} per s")
+        for task, v in out["plan_latency_ms"].items():
+            print(f"{task}: Plan pressed -> plan shown {v['median']} ms median, {v['max']} ms max")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
