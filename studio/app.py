@@ -24,7 +24,7 @@ import viser
 
 from core.ltl import Automaton, TaskError
 from core.robot import Jaco
-from core.scene import Scene
+from core.scene import INTER, Scene
 from studio import fragments
 from studio.automaton_view import automaton_svg, graph_from_automaton
 from studio.execution import LiveRun, Snapshot, StepReport
@@ -70,6 +70,24 @@ def placement_of(scene: Scene, positions: dict[str, np.ndarray], centres: dict[s
     return out
 
 
+def dfa_state_after(plan, transfers_done: int) -> int:
+    """``plan.dfa_run`` at the product node where the ``transfers_done``-th object is put down.
+
+    A placement changes twice per transfer: the object goes to ``inter`` when grasped and to its
+    destination when placed; the automaton reads the labels of the placements (§3.3.4).
+    """
+    run, nodes = list(plan.dfa_run), list(plan.nodes)
+    placed = 0
+    for i in range(1, len(nodes)):
+        before, after = nodes[i - 1].placement, nodes[i].placement
+        arrived = [o for o, loc in after.items() if before.get(o) != loc and loc != INTER]
+        if arrived:
+            placed += 1
+            if placed == transfers_done:
+                return run[i]
+    return run[0] if transfers_done == 0 else run[-1]
+
+
 class Studio:
     """One world, one run, shared by every connected browser tab."""
 
@@ -100,7 +118,6 @@ class Studio:
             o.name: np.array([*scene.location(o.initial).center[:2], scene.table_top + o.size / 2]) for o in scene.objects
         }
         self.start_positions = {k: v.copy() for k, v in self.object_positions.items()}
-        self._dragging: set[str] = set()
 
         api = server.scene
         self.handles = add_static_scene(api, scene)
@@ -320,34 +337,10 @@ class Studio:
         self.ui.automaton.content = f'<div data-studio="automaton">{svg}</div>'
 
     def _current_dfa_state(self) -> int | None:
-        """The automaton state after the transfers completed so far (the plan's accepting run)."""
+        """The automaton state once the transfers completed so far are placed (on the plan's run)."""
         if self.plan is None or not self.plan.dfa_run:
             return None
-        run = list(self.plan.dfa_run)
-        done = self._transfers_done()
-        # dfa_run has one state per product node; a transfer changes the placement once
-        changes = [run[0]] + [b for a, b in zip(run, run[1:]) if b != a]
-        if done >= len(self.plan.transfers):
-            return run[-1]
-        return self._dfa_after_transfers(done) if hasattr(self.plan, "nodes") else changes[min(done, len(changes) - 1)]
-
-    def _dfa_after_transfers(self, done: int) -> int | None:
-        nodes = list(self.plan.nodes)
-        run = list(self.plan.dfa_run)
-        placements = []
-        for n in nodes:
-            p = getattr(n, "placement", None)
-            if p is None and isinstance(n, (tuple, list)) and len(n) >= 4:
-                p = n[3]
-            placements.append(p)
-        seen, last = 0, placements[0] if placements else None
-        for i, p in enumerate(placements):
-            if p != last:
-                seen += 1
-                last = p
-            if seen > done:
-                return run[i - 1] if i > 0 else run[0]
-        return run[-1]
+        return dfa_state_after(self.plan, self._transfers_done())
 
     def _transfers_done(self) -> int:
         if self.plan is None:
@@ -513,8 +506,6 @@ class Studio:
         xy = np.clip(p[:2], lo, hi)
         z = self.scene.table_top + self.scene.object_size / 2
         pos = np.array([xy[0], xy[1], max(float(p[2]), z)])
-        phase = getattr(event, "phase", "update")
-        self._dragging.add(name) if phase != "end" else self._dragging.discard(name)
         if self.live is not None:
             self.live.move_object(name, pos)
         else:

@@ -12,7 +12,7 @@ from core.ltl import Automaton
 from core.planner import PlanResult
 from core.scene import load_scene
 from studio.__main__ import main
-from studio.app import Studio, placement_of
+from studio.app import Studio, dfa_state_after, placement_of
 from studio.browser import free_port
 from studio.planning import PlanningOutcome
 from studio.run_state import Event, Phase
@@ -65,6 +65,10 @@ def test_plan_task_1_shows_plan_automaton_and_stats(studio):
     svg = studio.ui.automaton.content
     assert svg.count('class="state') == 3 and 'class="edge run"' in svg
     assert studio.ui.task_error.content == ""
+    a = studio.outcome.result.automaton
+    states = [dfa_state_after(studio.plan, k) for k in range(len(studio.plan.transfers) + 1)]
+    assert states[0] == studio.plan.dfa_run[0] and states[-1] in a.accepting
+    assert all(s not in a.accepting for s in states[:-1])  # the shortest plan is accepted only at its end
     # the pruned view draws the other automaton, without the run
     studio.ui.show_pruned.value = True
     studio._draw_automaton()
