@@ -39,6 +39,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    stop = threading.Event()
+
+    def on_signal(signum, _frame):  # Ctrl-C (even during start-up) stops the loop, then we clean up
+        log.info("stopping (signal %d)", signum)
+        stop.set()
+
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s: %(message)s")
     from core.scene import SceneError, load_scene
 
@@ -54,6 +60,10 @@ def main(argv: list[str] | None = None) -> int:
 
     from studio.app import Studio
 
+    if threading.current_thread() is threading.main_thread():  # before the port opens
+        signal.signal(signal.SIGINT, on_signal)
+        signal.signal(signal.SIGTERM, on_signal)
+
     t0 = time.perf_counter()
     try:
         server = viser.ViserServer(host=args.host, port=args.port, label="taskrelax studio", verbose=False)
@@ -68,17 +78,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: the studio could not start: {e}", file=sys.stderr)
         return 1
     shown = "localhost" if args.host in LOOPBACK else args.host
+    port = server.get_port()
+    if port != args.port:  # viser moves to the next free port when the asked one is taken
+        log.warning("port %d is in use: listening on %d instead", args.port, port)
     log.info("studio ready in %.1f s: open http://%s:%d  (scene %s, %s regions)", time.perf_counter() - t0, shown,
-             args.port, scene.name, scene.region_shape)
+             port, scene.name, scene.region_shape)
 
-    stop = threading.Event()
-
-    def on_signal(signum, _frame):
-        log.info("stopping (signal %d)", signum)
-        stop.set()
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
     try:
         studio.serve(stop)
     finally:

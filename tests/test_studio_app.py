@@ -202,3 +202,33 @@ def test_command_line_rejects_bad_arguments(capsys):
     with pytest.raises(SystemExit) as e:
         main(["--speed", "3"])
     assert e.value.code == 2
+
+
+def test_server_starts_warns_off_loopback_and_stops_on_ctrl_c():
+    import signal
+    import subprocess
+    import sys
+    import urllib.request
+
+    from studio.browser import ROOT
+
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "studio", "--host", "0.0.0.0", "--port", str(port)], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        t0 = time.monotonic()
+        while True:
+            try:
+                assert urllib.request.urlopen(f"http://127.0.0.1:{port}", timeout=1).status == 200
+                break
+            except OSError:
+                assert proc.poll() is None and time.monotonic() - t0 < 60, "the studio did not start"
+                time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0
+    assert "binding 0.0.0.0" in out and "studio ready" in out and "stopped" in out
+    assert "Traceback" not in out
