@@ -24,7 +24,7 @@ import viser
 
 from core.ltl import Automaton, TaskError
 from core.robot import Jaco
-from core.scene import INTER, Scene
+from core.scene import INTER, REGION_SHAPES, Scene
 from studio import fragments
 from studio.automaton_view import automaton_svg, graph_from_automaton
 from studio.execution import LiveRun, Snapshot, StepReport
@@ -68,6 +68,17 @@ def placement_of(scene: Scene, positions: dict[str, np.ndarray], centres: dict[s
                 out[name] = loc
                 break
     return out
+
+
+def _finite_position(event, what: str) -> np.ndarray:
+    """The dragged pose's position, refused unless it is three finite numbers."""
+    try:
+        p = np.asarray(event.target.position, dtype=float).reshape(3)
+    except (TypeError, ValueError):
+        raise Refused(f"ignored a drag of {what}: its position is not three numbers") from None
+    if not np.all(np.isfinite(p)):
+        raise Refused(f"ignored a drag of {what}: its position is not finite")
+    return p
 
 
 def dfa_state_after(plan, transfers_done: int) -> int:
@@ -417,6 +428,8 @@ class Studio:
             self.live.set_speed(speed)
 
     def set_region_shape(self, shape: str) -> None:
+        if shape not in REGION_SHAPES:
+            raise Refused(f"regions must be one of {', '.join(REGION_SHAPES)}, not {shape!r}")
         if shape == self.scene.region_shape:
             return
         if self.machine.phase is Phase.PLANNING:
@@ -500,11 +513,12 @@ class Studio:
 
     def drag_object(self, name: str, event) -> None:
         """A transform handle moved object ``name``: the world follows at once (clamped to the table)."""
-        p = np.asarray(event.target.position, dtype=float)
+        p = _finite_position(event, f"the {name}")
         table = self.scene.table
-        lo, hi = table.center[:2] - table.size[:2] / 2, table.center[:2] + table.size[:2] / 2
+        half = self.scene.object_size / 2  # the whole cuboid stays on the table
+        lo, hi = table.center[:2] - table.size[:2] / 2 + half, table.center[:2] + table.size[:2] / 2 - half
         xy = np.clip(p[:2], lo, hi)
-        z = self.scene.table_top + self.scene.object_size / 2
+        z = self.scene.table_top + half
         pos = np.array([xy[0], xy[1], max(float(p[2]), z)])
         if self.live is not None:
             self.live.move_object(name, pos)
@@ -516,7 +530,7 @@ class Studio:
 
     def drag_region(self, name: str, event) -> None:
         """A transform handle moved region ``name``: the controller and the simulation follow at once."""
-        p = np.asarray(event.target.position, dtype=float)
+        p = _finite_position(event, f"region {name}")
         table = self.scene.table
         half = self.scene.region_size / (2 if self.scene.region_shape == "square" else 1)
         lo = table.center[:2] - table.size[:2] / 2 + half
@@ -566,7 +580,11 @@ class Studio:
         """Push the current state to every browser (one frame)."""
         self.pump()
         with self._lock:
-            live = self.live
+            self._frame()
+        self.frames_sent += 1
+
+    def _frame(self) -> None:
+        live = self.live
         snap = live.snapshot() if live is not None else self.static_snapshot()
         with self.server.atomic():
             if snap.links is not None:
@@ -593,7 +611,6 @@ class Studio:
                     self._render_plan(current, done)
                     self._draw_automaton()
             self._update_plots(snap, live is not None)
-        self.frames_sent += 1
 
     def _update_trail(self, snap: Snapshot, live: bool) -> None:
         if live and (not self.trail or np.linalg.norm(self.trail[-1] - snap.ee) > TRAIL_MIN_STEP):

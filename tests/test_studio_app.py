@@ -232,3 +232,20 @@ def test_server_starts_warns_off_loopback_and_stops_on_ctrl_c():
     assert proc.returncode == 0
     assert "binding 0.0.0.0" in out and "studio ready" in out and "stopped" in out
     assert "Traceback" not in out
+
+
+def test_hostile_values_from_a_page_are_refused(studio):
+    gizmo = studio.handles.object_gizmos["pen"]
+    before = np.array(studio.handles.objects["pen"].position)
+    gizmo.position = (np.nan, 0.0, 0.04)
+    studio._guard(studio.drag_object)("pen", viser.TransformControlsEvent(None, None, gizmo, "update"))
+    assert "not finite" in studio.ui.run_status.content
+    assert np.allclose(studio.handles.objects["pen"].position, before)
+    studio._guard(studio.set_region_shape)("hexagon")
+    assert "regions must be one of" in studio.ui.run_status.content and studio.scene.region_shape == "square"
+    # a drag far off the table is clamped onto it
+    gizmo.position = (40.0, -40.0, 0.04)
+    studio.drag_object("pen", viser.TransformControlsEvent(None, None, gizmo, "end"))
+    x, y, _ = studio.handles.objects["pen"].position
+    t, half = studio.scene.table, studio.scene.object_size / 2
+    assert abs(x - (t.center[0] + t.size[0] / 2 - half)) < 1e-6 and abs(y - (t.center[1] - t.size[1] / 2 + half)) < 1e-6
