@@ -34,7 +34,7 @@ from studio.planning import PlanningJob, PlanningOutcome
 from studio.primitives import PrimitiveView
 from studio.robot_view import RobotView
 from studio.run_state import Event, Phase, Refused, RunStateMachine
-from studio.scene_view import add_gizmos, add_region, add_static_scene, configure_lighting, region_top
+from studio.scene_view import REGION_HANDLE_OFFSET, add_gizmos, add_region, add_static_scene, configure_lighting, region_top
 from studio.sim_runner import ExecutionUnavailable, make_runner
 from studio.tasks import preset_by_title
 
@@ -122,6 +122,8 @@ class Studio:
         self._stop = threading.Event()
         self.frames_sent = 0
         self.last_report: StepReport | None = None
+        self._dragging: set[str] = set()
+        """Objects whose handle a person is holding (the stream loop leaves those handles alone)."""
         self._reports: deque[tuple[LiveRun | None, StepReport]] = deque()
 
         self.region_centres = {loc.name: np.array(loc.center, dtype=float) for loc in scene.locations}
@@ -520,6 +522,10 @@ class Studio:
         xy = np.clip(p[:2], lo, hi)
         z = self.scene.table_top + half
         pos = np.array([xy[0], xy[1], max(float(p[2]), z)])
+        if getattr(event, "phase", "update") == "end":
+            self._dragging.discard(name)
+        else:
+            self._dragging.add(name)
         if self.live is not None:
             self.live.move_object(name, pos)
         else:
@@ -530,7 +536,7 @@ class Studio:
 
     def drag_region(self, name: str, event) -> None:
         """A transform handle moved region ``name``: the controller and the simulation follow at once."""
-        p = _finite_position(event, f"region {name}")
+        p = _finite_position(event, f"region {name}") - REGION_HANDLE_OFFSET
         table = self.scene.table
         half = self.scene.region_size / (2 if self.scene.region_shape == "square" else 1)
         lo = table.center[:2] - table.size[:2] / 2 + half
@@ -600,6 +606,10 @@ class Studio:
                 if not np.allclose(box.position, pos, atol=1e-5) or not np.allclose(box.wxyz, wxyz, atol=1e-5):
                     box.position = tuple(float(v) for v in pos)
                     box.wxyz = tuple(float(v) for v in wxyz)
+                gizmo = self.handles.object_gizmos.get(name)
+                if (gizmo is not None and gizmo.visible and name not in self._dragging
+                        and not np.allclose(gizmo.position, pos, atol=1e-3)):
+                    gizmo.position = tuple(float(v) for v in pos)  # the handle follows a carried object
             self._update_trail(snap, live is not None)
             self._update_trunk(snap)
             self.primitives.update(snap, {k: bool(cb.value) for k, cb in self.ui.primitives.items()})

@@ -16,6 +16,9 @@ from core.scene import Scene
 
 REGION_THICKNESS = 0.002
 LABEL_HEIGHT = 0.012
+REGION_HANDLE_OFFSET = np.array([-0.065, 0.065, 0.0])
+"""Where a region's drag handle sits relative to its centre: off the centre, where the object's
+handle is, and inside both a square (side 0.2) and a disc (radius 0.1)."""
 
 
 def rgb(colour: str) -> tuple[int, int, int]:
@@ -95,6 +98,10 @@ def add_region(api: viser.SceneApi, scene: Scene, name: str, center: np.ndarray)
     )
 
 
+def region_handle_position(scene: Scene, center: np.ndarray) -> np.ndarray:
+    return np.array([center[0], center[1], region_top(scene) + 0.003]) + REGION_HANDLE_OFFSET
+
+
 def add_gizmos(api: viser.SceneApi, scene: Scene, handles: SceneHandles, visible: bool = False) -> None:
     """Transform handles (translation in the table plane only) for every object and region."""
     for loc in scene.locations:
@@ -102,10 +109,10 @@ def add_gizmos(api: viser.SceneApi, scene: Scene, handles: SceneHandles, visible
             continue
         handles.region_gizmos[loc.name] = api.add_transform_controls(
             f"/gizmos/regions/{loc.name}",
-            scale=0.12,
+            scale=0.09,
             active_axes=(True, True, False),
             disable_rotations=True,
-            position=(float(loc.center[0]), float(loc.center[1]), region_top(scene) + 0.003),
+            position=tuple(region_handle_position(scene, loc.center)),
             visible=visible,
             depth_test=False,
         )

@@ -16,6 +16,7 @@ from studio.app import Studio, dfa_state_after, placement_of
 from studio.browser import free_port
 from studio.planning import PlanningOutcome
 from studio.run_state import Event, Phase
+from studio.scene_view import REGION_HANDLE_OFFSET
 from studio.tasks import THESIS_TASKS
 
 
@@ -132,7 +133,7 @@ def test_step_run_drag_and_reset(studio):
     transfer = studio.plan.transfers[0]
     gizmo = studio.handles.region_gizmos[transfer.dst]
     target = studio.region_centres[transfer.dst] + np.array([0.03, 0.0, 0.0])
-    gizmo.position = (target[0], target[1], 0.01)
+    gizmo.position = tuple(target + REGION_HANDLE_OFFSET)
     studio.drag_region(transfer.dst, viser.TransformControlsEvent(None, None, gizmo, "end"))
     assert np.allclose(studio.live.runner.executor.world.region_centers[transfer.dst][:2], target[:2])
 
