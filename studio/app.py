@@ -22,7 +22,7 @@ from typing import Callable
 import numpy as np
 import viser
 
-from core.ltl import Automaton, TaskError
+from core.ltl import Automaton
 from core.robot import Jaco
 from core.scene import INTER, REGION_SHAPES, Scene
 from studio import fragments

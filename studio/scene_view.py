@@ -67,13 +67,6 @@ def add_static_scene(api: viser.SceneApi, scene: Scene) -> SceneHandles:
         if loc.center is None:
             continue
         handles.regions[loc.name] = add_region(api, scene, loc.name, loc.center)
-        api.add_label(
-            f"/world/regions/{loc.name}/label",
-            loc.name if loc.name == loc.label else f"{loc.name} ({loc.label})",
-            position=(0.0, -scene.region_size / (2 if scene.region_shape == "square" else 1) - 0.005, LABEL_HEIGHT),
-            anchor="top-center",
-            font_screen_scale=0.8,
-        )
     placement = scene.initial_placement
     for obj in scene.objects:
         center = scene.location(placement[obj.name]).center
@@ -88,14 +81,25 @@ def add_static_scene(api: viser.SceneApi, scene: Scene) -> SceneHandles:
 
 
 def add_region(api: viser.SceneApi, scene: Scene, name: str, center: np.ndarray) -> viser.SceneNodeHandle:
-    """A region as a thin square (side L) or disc (radius R) on the table (§6.3.1)."""
-    colour = rgb(scene.location(name).colour)
+    """A region as a thin square (side L) or disc (radius R) on the table (§6.3.1), with its label."""
+    loc = scene.location(name)
+    colour = rgb(loc.colour)
     pos = (float(center[0]), float(center[1]), region_top(scene))
     if scene.region_shape == "square":
-        return api.add_box(f"/world/regions/{name}", colour, (scene.square_side, scene.square_side, REGION_THICKNESS), position=pos)
-    return api.add_cylinder(
-        f"/world/regions/{name}", radius=scene.circle_radius, height=REGION_THICKNESS, color=colour, radial_segments=48, position=pos
+        node = api.add_box(f"/world/regions/{name}", colour, (scene.square_side, scene.square_side, REGION_THICKNESS), position=pos)
+    else:
+        node = api.add_cylinder(
+            f"/world/regions/{name}", radius=scene.circle_radius, height=REGION_THICKNESS, color=colour, radial_segments=48,
+            position=pos,
+        )
+    api.add_label(  # a child: it moves with the region
+        f"/world/regions/{name}/label",
+        name if name == loc.label else f"{name} ({loc.label})",
+        position=(0.0, -scene.region_size / (2 if scene.region_shape == "square" else 1) - 0.005, LABEL_HEIGHT),
+        anchor="top-center",
+        font_screen_scale=0.8,
     )
+    return node
 
 
 def region_handle_position(scene: Scene, center: np.ndarray) -> np.ndarray:
