@@ -58,10 +58,10 @@ def urdf_visuals(urdf: Path) -> tuple[LinkVisual, ...]:
     return tuple(out)
 
 
-MESH_CELL = 0.006
-"""Vertex-clustering cell (m) for the viewer's copy of the meshes: the URDF meshes have ~110k
-triangles, which software WebGL renders at under 20 fps; clustered at 4 mm they keep their shape
-with about a fifth of the triangles."""
+MESH_CELL = 0.010
+"""Vertex-clustering cell (m) for the viewer's copy of the meshes. The URDF meshes have ~110k
+triangles; software WebGL (SwiftShader) renders the moving arm at about 14 fps with them clustered at
+6 mm (15k triangles) and 24 fps at 12 mm (5.5k); at 10 mm (7.7k) the links keep their shape."""
 
 
 def decimate(vertices: np.ndarray, faces: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray]:
