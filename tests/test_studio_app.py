@@ -137,20 +137,25 @@ def test_step_run_drag_and_reset(studio):
     studio.drag_region(transfer.dst, viser.TransformControlsEvent(None, None, gizmo, "end"))
     assert np.allclose(studio.live.runner.executor.world.region_centers[transfer.dst][:2], target[:2])
 
-    # run on until the relaxed hold: its region of interest is drawn and the plots fill
+    # step up to the relaxed hold, then run it slowly: its region of interest is drawn, the plots fill
+    relaxed = next(i for i, a in enumerate(studio.plan.actions) if a.kind.value == "relaxed_hold")
+    while studio.live.snapshot().action_index < relaxed:
+        studio.commands["step"]()
+        wait_for(lambda: studio.machine.phase is Phase.PAUSED, what="one action", studio=studio)
+    studio.set_speed("0.25×")
     studio.commands["run"]()
     assert studio.machine.phase is Phase.RUNNING
-    wait_for(lambda: studio.live.snapshot().region_of_interest is not None, 60, "the relaxed hold")
-    studio.tick()
-    assert studio.trunk_handle is not None
-    studio._last_plot = 0.0
-    studio.tick()
-    studio._last_plot = 0.0
-    studio.tick()
-    assert len(studio.plots.handles["error"].data[0]) >= 2
-    assert "relaxed hold" in studio.plots.caption.content
+    wait_for(lambda: studio.live.snapshot().region_of_interest is not None, 30, "the relaxed hold")
+    for _ in range(3):
+        studio._last_plot = 0.0
+        studio.tick()
+        time.sleep(0.05)
     studio.commands["pause"]()
     assert studio.machine.phase is Phase.PAUSED
+    assert studio.live.snapshot().action_index == relaxed
+    assert studio.trunk_handle is not None
+    assert len(studio.plots.handles["error"].data[0]) >= 2
+    assert "relaxed hold" in studio.plots.caption.content
 
     studio.commands["reset"]()
     assert studio.machine.phase is Phase.READY and studio.live is None
