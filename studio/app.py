@@ -267,21 +267,21 @@ class Studio:
         self.ui.planning_text.content = f"Planning… {explored:,} product nodes explored"
 
     def _planning_done(self, out: PlanningOutcome) -> None:
-        """From the planner thread: show the outcome and move the state machine."""
+        """From the planner thread: move the state machine, enable the buttons, then show the outcome
+        (in that order: a page that sees the answer can press Plan again at once)."""
         with self._lock:
             self.ui.progress.visible = False
             self.outcome = out
-            if out.task_error is not None:
-                e = out.task_error
-                self.ui.task_error.content = fragments.task_error(out.formula, e.message, e.position, e.hint)
-                self.ui.planning_text.content = ""
-                self._retire_plan()
+            if out.task_error is not None or out.failure is not None:
                 self.machine.fire(Event.NO_PLAN)
-            elif out.failure is not None:
-                self.ui.task_error.content = fragments.notice("error", f"the planner failed: {out.failure}", "task-error")
-                self.ui.planning_text.content = ""
+                self._set_buttons()
                 self._retire_plan()
-                self.machine.fire(Event.NO_PLAN)
+                self.ui.planning_text.content = ""
+                if out.task_error is not None:
+                    e = out.task_error
+                    self.ui.task_error.content = fragments.task_error(out.formula, e.message, e.position, e.hint)
+                else:
+                    self.ui.task_error.content = fragments.notice("error", f"the planner failed: {out.failure}", "task-error")
             else:
                 self._show_result(out)
             self._set_buttons()
@@ -302,16 +302,17 @@ class Studio:
             size += f" (pruned from {a.full_states} / {a.full_edges})"
         stat_text = (
             f"{size}; {stats.get('explored', 0):,} product nodes explored; "
-            f"planning {stats.get('seconds', out.seconds):.3f} s (page round trip {out.seconds:.3f} s)"
+            f"planning {stats.get('seconds', out.seconds):.3f} s (wall time in the studio {out.seconds:.3f} s)"
         )
         if r.status != "plan":
+            self.machine.fire(Event.CANCEL if r.status == "cancelled" else Event.NO_PLAN)
+            self._set_buttons()
             reason = {"cancelled": "planning was cancelled", "timeout": "planning ran out of time"}.get(r.status, "no plan")
             self.ui.planning_text.content = ""
             self.ui.task_error.content = fragments.notice(
                 "warn", f"{reason}: {r.reason or ''}".rstrip(": ") + f" — {stat_text}", "task-error"
             )
             self._retire_plan()
-            self.machine.fire(Event.CANCEL if r.status == "cancelled" else Event.NO_PLAN)
             self._draw_automaton()
             return
         self.plan = r.plan
@@ -321,6 +322,7 @@ class Studio:
         self._stats_text = stat_text
         self._close_live()
         self.machine.fire(Event.PLANNED)
+        self._set_buttons()
         self._restore_start_positions()
         self._render_plan(None, 0)
         self._draw_automaton()
