@@ -162,16 +162,16 @@ class Studio:
 
         @functools.wraps(fn)
         def wrapper(*args, **kwargs):
-            try:
-                with self._lock:
+            with self._lock:  # the buttons' state is sent under the lock too, or a planner thread's
+                try:          # newer state could be overtaken by this callback's older one
                     return fn(*args, **kwargs)
-            except Refused as e:
-                self._say_run("warn", str(e))
-            except Exception as e:  # pragma: no cover - defensive: report, log, carry on
-                log.exception("callback %s failed", fn.__name__)
-                self._say_run("error", f"internal error in {fn.__name__}: {type(e).__name__}: {e}")
-            finally:
-                self._set_buttons()
+                except Refused as e:
+                    self._say_run("warn", str(e))
+                except Exception as e:  # pragma: no cover - defensive: report, log, carry on
+                    log.exception("callback %s failed", getattr(fn, "__name__", "callback"))
+                    self._say_run("error", f"internal error: {type(e).__name__}: {e}")
+                finally:
+                    self._set_buttons()
 
         return wrapper
 
