@@ -255,3 +255,28 @@ def test_hostile_values_from_a_page_are_refused(studio):
     x, y, _ = studio.handles.objects["pen"].position
     t, half = studio.scene.table, studio.scene.object_size / 2
     assert abs(x - (t.center[0] + t.size[0] / 2 - half)) < 1e-6 and abs(y - (t.center[1] - t.size[1] / 2 + half)) < 1e-6
+
+
+def test_a_failed_run_names_the_action_and_allows_reset_and_replan(studio):
+    plan(studio, THESIS_TASKS[0].formula)
+    grasp = next(i for i, a in enumerate(studio.plan.actions) if a.kind.value == "grasp")
+    obj = studio.plan.actions[grasp].object
+    studio.commands["step"]()
+    wait_for(lambda: studio.machine.phase is Phase.PAUSED, what="one action", studio=studio)
+    while studio.live.snapshot().action_index < grasp:
+        studio.commands["step"]()
+        wait_for(lambda: studio.machine.phase is Phase.PAUSED, what="one action", studio=studio)
+    # pull the object out from under the open gripper: the grasp closes on nothing
+    gizmo = studio.handles.object_gizmos[obj]
+    here = np.asarray(studio.live.snapshot().objects[obj][0])
+    gizmo.position = tuple(here + [0.0, -0.2 if here[1] > 0 else 0.2, 0.0])
+    studio.drag_object(obj, viser.TransformControlsEvent(None, None, gizmo, "end"))
+    studio.commands["run"]()
+    wait_for(lambda: studio.machine.phase is Phase.FAILED, 60, "the failure", studio=studio)
+    status = studio.ui.run_status.content
+    assert f"action {grasp + 1} (grasp {obj}" in status and "fingers" in status
+    assert "Reset" in status
+    studio.commands["run"]()
+    assert "failed" in studio.ui.run_status.content  # refused, with the reason
+    studio.commands["reset"]()
+    assert studio.machine.phase is Phase.READY
