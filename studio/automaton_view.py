@@ -1,9 +1,12 @@
 """Drawing the task automaton (thesis §3.3.3) as inline SVG, with a layered layout in pure Python.
 
 Graphviz is not pip-installable, so the layout is a small Sugiyama-style one: states are put in
-layers by breadth-first distance from the initial state, ordered inside a layer by the barycentre of
-their neighbours (a few up/down sweeps), and edges are drawn as quadratic curves with their labels.
+layers, ordered inside a layer by the barycentre of their neighbours (a few up/down sweeps), and
+edges are drawn as quadratic curves with their labels.
 The drawing highlights the current automaton state and the accepting run of the plan.
+
+Layers are longest paths from the initial state once a depth-first search has dropped the back edges,
+so every forward edge goes down; a layer wider than :data:`MAX_LAYER_WIDTH` wraps onto more rows.
 """
 
 from __future__ import annotations
@@ -18,6 +21,8 @@ LAYER_GAP = 92.0
 NODE_GAP = 170.0
 MARGIN = 34.0
 MAX_LABEL_CHARS = 30
+MAX_LAYER_WIDTH = 5
+"""States per row; a wider layer wraps (task 4's automaton has 28 states)."""
 MAX_DRAWN_LABELS = 40
 """Above this many edges the labels move into hover tooltips only (task 4 has 218 edges)."""
 
@@ -61,25 +66,46 @@ def graph_from_automaton(automaton) -> AutomatonGraph:
     )
 
 
+def _layers(graph: AutomatonGraph, succ: dict[int, list[int]]) -> dict[int, int]:
+    """Longest-path layer of each state over the edges left when a DFS from the initial state drops
+    the back edges (cycles); states the initial state does not reach go below the rest."""
+    order, state, back = [], {}, set()
+    stack = [(graph.initial, iter(succ[graph.initial]))]
+    state[graph.initial] = 1
+    while stack:
+        v, it = stack[-1]
+        for w in it:
+            if state.get(w) == 1:
+                back.add((v, w))
+            elif w not in state:
+                state[w] = 1
+                stack.append((w, iter(succ[w])))
+                break
+        else:
+            state[v] = 2
+            order.append(v)
+            stack.pop()
+    depth = {v: 0 for v in order}
+    for v in reversed(order):  # reverse post-order is a topological order of the forward edges
+        for w in succ[v]:
+            if (v, w) not in back:
+                depth[w] = max(depth[w], depth[v] + 1)
+    last = max(depth.values(), default=0)
+    for s in graph.states:
+        depth.setdefault(s, last + 1)
+    return depth
+
+
 def layered_layout(graph: AutomatonGraph, sweeps: int = 4) -> dict[int, tuple[float, float]]:
-    """Positions (x, y) of every state: layer by BFS depth from the initial state, top to bottom."""
+    """Positions (x, y) of every state: longest-path layers top to bottom, at most
+    :data:`MAX_LAYER_WIDTH` states per row (a wider layer wraps onto several rows)."""
     succ: dict[int, list[int]] = defaultdict(list)
     pred: dict[int, list[int]] = defaultdict(list)
     for s, d in graph.merged:
         if s != d:
             succ[s].append(d)
             pred[d].append(s)
-    depth = {graph.initial: 0}
-    queue = deque([graph.initial])
-    while queue:
-        s = queue.popleft()
-        for d in succ[s]:
-            if d not in depth:
-                depth[d] = depth[s] + 1
-                queue.append(d)
-    last = max(depth.values(), default=0)
-    for s in graph.states:  # unreachable states go in a layer of their own below
-        depth.setdefault(s, last + 1)
+    depth = _layers(graph, succ)
     layers: dict[int, list[int]] = defaultdict(list)
     for s in graph.states:
         layers[depth[s]].append(s)
@@ -97,13 +123,13 @@ def layered_layout(graph: AutomatonGraph, sweeps: int = 4) -> dict[int, tuple[fl
             layers[k].sort(key=lambda s: (barycentre(s, neighbours), s))
             order.update({s: i for i, s in enumerate(layers[k])})
 
-    width = max(len(v) for v in layers.values())
+    rows = [layer[i : i + MAX_LAYER_WIDTH] for k in keys for layer in [layers[k]] for i in range(0, len(layer), MAX_LAYER_WIDTH)]
+    width = max(len(r) for r in rows)
     pos = {}
-    for k in keys:
-        layer = layers[k]
-        offset = (width - len(layer)) * NODE_GAP / 2
-        for i, s in enumerate(layer):
-            pos[s] = (MARGIN + 70.0 + NODE_RADIUS + offset + i * NODE_GAP, MARGIN + NODE_RADIUS + k * LAYER_GAP)
+    for y, row in enumerate(rows):
+        offset = (width - len(row)) * NODE_GAP / 2
+        for i, s in enumerate(row):
+            pos[s] = (MARGIN + 70.0 + NODE_RADIUS + offset + i * NODE_GAP, MARGIN + NODE_RADIUS + y * LAYER_GAP)
     return pos
 
 

@@ -10,7 +10,7 @@ import pytest
 import spot
 
 from studio import fragments
-from studio.automaton_view import AutomatonGraph, automaton_svg, graph_from_automaton, layered_layout
+from studio.automaton_view import MAX_LAYER_WIDTH, AutomatonGraph, automaton_svg, graph_from_automaton, layered_layout
 from studio.run_state import TRANSITIONS, Event, Phase, Refused, RunStateMachine
 from studio.tasks import THESIS_TASKS, preset_by_title
 
@@ -54,14 +54,20 @@ def test_automaton_svg_is_well_formed_and_complete(task):
     assert [int(s.get("data-state")) for s in current] == [g.initial]
 
 
-def test_layout_puts_states_in_bfs_layers_without_overlap():
-    g = spot_graph(THESIS_TASKS[1].formula)
+@pytest.mark.parametrize("task", THESIS_TASKS, ids=lambda t: t.title)
+def test_layout_sends_every_edge_down_without_overlap(task):
+    g = spot_graph(task.formula)
     pos = layered_layout(g)
     assert set(pos) == set(g.states)
     assert len(set(pos.values())) == len(pos)
-    # the initial state is alone in the top layer; every edge to a new state goes down by a layer
     top = min(y for _, y in pos.values())
     assert [s for s, (_, y) in pos.items() if y == top] == [g.initial]
+    # these automata are acyclic but for self-loops: longest-path layers send every other edge down
+    assert all(pos[d][1] > pos[s][1] for s, d in g.merged if s != d)
+    per_row = {}
+    for _, y in pos.values():
+        per_row[y] = per_row.get(y, 0) + 1
+    assert max(per_row.values()) <= MAX_LAYER_WIDTH  # task 4's 28 states wrap instead of one wide row
 
 
 def test_run_edges_are_highlighted_and_labels_escaped():
