@@ -5,8 +5,9 @@ layers, ordered inside a layer by the barycentre of their neighbours (a few up/d
 edges are drawn as quadratic curves with their labels.
 The drawing highlights the current automaton state and the accepting run of the plan.
 
-Layers are longest paths from the initial state once a depth-first search has dropped the back edges,
-so every forward edge goes down; a layer wider than :data:`MAX_LAYER_WIDTH` wraps onto more rows.
+Layers are breadth-first distances from the initial state when that sends every edge down (the most
+compact drawing), else longest paths once a depth-first search has dropped the back edges; a layer
+wider than :data:`MAX_LAYER_WIDTH` wraps onto more rows.
 """
 
 from __future__ import annotations
@@ -96,8 +97,24 @@ def _layers(graph: AutomatonGraph, succ: dict[int, list[int]]) -> dict[int, int]
     return depth
 
 
+def _bfs_layers(graph: AutomatonGraph, succ: dict[int, list[int]]) -> dict[int, int]:
+    """Breadth-first distance from the initial state (the most compact layering when it works)."""
+    depth = {graph.initial: 0}
+    queue = deque([graph.initial])
+    while queue:
+        v = queue.popleft()
+        for w in succ[v]:
+            if w not in depth:
+                depth[w] = depth[v] + 1
+                queue.append(w)
+    last = max(depth.values(), default=0)
+    for s in graph.states:
+        depth.setdefault(s, last + 1)
+    return depth
+
+
 def layered_layout(graph: AutomatonGraph, sweeps: int = 4) -> dict[int, tuple[float, float]]:
-    """Positions (x, y) of every state: longest-path layers top to bottom, at most
+    """Positions (x, y) of every state: layers top to bottom (BFS, or longest path), at most
     :data:`MAX_LAYER_WIDTH` states per row (a wider layer wraps onto several rows)."""
     succ: dict[int, list[int]] = defaultdict(list)
     pred: dict[int, list[int]] = defaultdict(list)
@@ -105,7 +122,9 @@ def layered_layout(graph: AutomatonGraph, sweeps: int = 4) -> dict[int, tuple[fl
         if s != d:
             succ[s].append(d)
             pred[d].append(s)
-    depth = _layers(graph, succ)
+    depth = _bfs_layers(graph, succ)
+    if any(depth[d] <= depth[s] for s in succ for d in succ[s]):  # BFS would draw an edge sideways or up
+        depth = _layers(graph, succ)
     layers: dict[int, list[int]] = defaultdict(list)
     for s in graph.states:
         layers[depth[s]].append(s)
@@ -154,6 +173,37 @@ def _edge_path(p: tuple[float, float], q: tuple[float, float], bend: float) -> t
     ex, ey = on_circle(x2, y2, cx, cy)
     mid = (0.25 * sx + 0.5 * cx + 0.25 * ex, 0.25 * sy + 0.5 * cy + 0.25 * ey)
     return f"M{sx:.1f},{sy:.1f} Q{cx:.1f},{cy:.1f} {ex:.1f},{ey:.1f}", mid
+
+
+def _curve_point(p, q, bend: float, t: float) -> tuple[float, float]:
+    (x1, y1), (x2, y2) = p, q
+    dist = math.hypot(x2 - x1, y2 - y1) or 1.0
+    cx = (x1 + x2) / 2 - (y2 - y1) / dist * bend
+    cy = (y1 + y2) / 2 + (x2 - x1) / dist * bend
+    u = 1.0 - t
+    return u * u * x1 + 2 * u * t * cx + t * t * x2, u * u * y1 + 2 * u * t * cy + t * t * y2
+
+
+def _clear_bend(p, q, base: float, others: list[tuple[float, float]]) -> float:
+    """The smallest extra bend (tried both ways) for which the curve from p to q passes no other
+    state closer than a node radius and a half: long edges skip round the rows they cross."""
+    clearance = NODE_RADIUS * 1.5
+    for extra in (0.0, 35.0, -35.0, 70.0, -70.0, 105.0, -105.0, 140.0, -140.0):
+        bend = base + extra
+        pts = [_curve_point(p, q, bend, t / 16) for t in range(2, 15)]
+        if all(math.hypot(x - ox, y - oy) >= clearance for x, y in pts for ox, oy in others):
+            return bend
+    return base
+
+
+def _label_spot(p, q, bend: float, text: str, nodes: list[tuple[float, float]]):
+    """A point along the curve where a label of ``text`` (9 px type) covers no state, or None."""
+    half_w, half_h = 2.5 * len(text), 6.0
+    for t in (0.5, 0.38, 0.62, 0.28, 0.72):
+        x, y = _curve_point(p, q, bend, t)
+        if all(abs(x - ox) > half_w + NODE_RADIUS or abs(y - 3 - oy) > half_h + NODE_RADIUS for ox, oy in nodes):
+            return x, y
+    return None
 
 
 def _loop_path(p: tuple[float, float]) -> tuple[str, tuple[float, float]]:
@@ -210,9 +260,12 @@ def automaton_svg(
             bend = 0.0
             if back or both:
                 bend = 22.0 if s < d else -22.0
-            if abs(pos[d][1] - pos[s][1]) > LAYER_GAP * 1.5 or (pos[d][1] == pos[s][1]):
+            if pos[d][1] == pos[s][1]:
                 bend += 28.0 if s < d else -28.0
+            others = [xy for v, xy in pos.items() if v not in (s, d)]
+            bend = _clear_bend(pos[s], pos[d], bend, others)
             path, mid = _edge_path(pos[s], pos[d], bend)
+            mid = _label_spot(pos[s], pos[d], bend, _short(label), [xy for v, xy in pos.items()]) or mid
         colour = COLOURS["run_edge"] if on_run else COLOURS["edge"]
         marker = "run_edge" if on_run else "edge"
         width = 2.6 if on_run else 1.2
