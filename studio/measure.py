@@ -95,7 +95,7 @@ def measure(url: str, repeats: int, shots: Path | None, width: int, height: int,
                 close.first.click()
             page.locator("input[role=combobox]:visible").first.click()  # the Speed select of the Run tab
             page.get_by_role("option", name="0.25×", exact=True).click()
-            page.locator("[data-studio=plan] .current", has_text="relaxed hold").wait_for(state="attached", timeout=120_000)
+            page.locator("[data-studio=plan] .current", has_text="relaxed hold meat @ heat").wait_for(state="attached", timeout=240_000)
             time.sleep(0.8)
             page.get_by_role("button", name="Pause", exact=True).click()
             time.sleep(1.0)
