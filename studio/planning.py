@@ -8,7 +8,6 @@ other exception (reported, never raised into the GUI).
 
 from __future__ import annotations
 
-import inspect
 import logging
 import threading
 import time
@@ -16,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from core.ltl import TaskError
+from core.planner import plan_task
 from core.scene import Scene
 
 log = logging.getLogger("studio.planning")
@@ -36,12 +36,6 @@ class PlanningOutcome:
     seconds: float = 0.0
     """Wall time from start to end of the attempt, as the studio saw it."""
     placement: dict | None = None
-
-
-def _plan_task():
-    from core.planner import plan_task  # imported late: the planner may be mid-rewrite in a dev tree
-
-    return plan_task
 
 
 class PlanningJob:
@@ -94,13 +88,8 @@ class PlanningJob:
         out = PlanningOutcome(formula, placement=placement)
         t0 = time.perf_counter()
         try:
-            plan_task = _plan_task()
-            kwargs = dict(prune=prune, time_budget=time_budget, cancel=cancel, progress=self._progress)
-            if placement is not None:
-                if "placement" not in inspect.signature(plan_task).parameters:
-                    raise TaskError("this planner cannot start from a moved placement yet (no `placement` argument)")
-                kwargs["placement"] = placement
-            out.result = plan_task(scene, formula, **kwargs)
+            out.result = plan_task(scene, formula, prune=prune, time_budget=time_budget, cancel=cancel,
+                                   progress=self._progress, placement=placement)
         except TaskError as e:
             out.task_error = e
         except Exception as e:  # reported in the page, logged with the traceback
