@@ -116,6 +116,7 @@ class ControlQP:
         A = sp.csc_matrix((self._Aall.ravel(order="F"), r, np.arange(0, n * (n + m) + 1, n + m)), shape=(n + m, n))
         self._osqp = osqp.OSQP()
         self._osqp.setup(P, self.g.copy(), A, self._l.copy(), self._u.copy(), **OSQP_SETTINGS)
+        self._polishing = OSQP_SETTINGS["polishing"]
         # the compiled solver behind the wrapper: updating it directly skips the wrapper's copies
         self._core = getattr(self._osqp, "_solver", None)
         if not all(hasattr(self._core, a) for a in ("update_data_vec", "update_data_mat", "solve", "info", "solution")):
@@ -134,10 +135,11 @@ class ControlQP:
                 self._osqp.update(Px=Px, q=self.g, Ax=Ax, l=self._l, u=self._u)
         if self._core is not None:
             self._core.solve()
-            info, x = self._core.info, self._core.solution.x
+            info, x, y = self._core.info, self._core.solution.x, self._core.solution.y
         else:
             res = self._osqp.solve(raise_error=False)
-            info, x = res.info, res.x
+            info, x, y = res.info, res.x, res.y
+        self._polish_next(y)
         status = int(info.status_val)
         if status in (1, 2) or (status == 7 and self.violation(x) <= ACCEPT_VIOLATION):
             self._x[:] = x
@@ -153,6 +155,18 @@ class ControlQP:
                 res.message = f"OSQP stopped at its iteration limit ({info.iter}); solved with DAQP"
             return res
         return QPResult(np.zeros(self.n), "solver_error", f"OSQP: {info.status}", int(info.iter))
+
+    def _polish_next(self, y: np.ndarray) -> None:
+        """Polish the next solve only if this one had an active constraint (a nonzero dual).
+
+        OSQP 1.x prints "Polishing not needed - no active set detected" on every solve whose optimum
+        has no active constraint, whatever ``verbose`` says (osqp/osqp#785); polishing such a
+        solve does nothing anyway. Consecutive control steps share their active set almost always.
+        """
+        active = y is not None and bool(np.any(np.abs(y) > 1e-9))
+        if active != self._polishing:
+            self._polishing = active
+            self._osqp.update_settings(polishing=active)
 
     def violation(self, x: np.ndarray) -> float:
         """Largest bound violation of ``x`` (0 when feasible)."""
