@@ -115,8 +115,9 @@ class ControlQP:
         r = np.tile(np.arange(n + m), n)
         A = sp.csc_matrix((self._Aall.ravel(order="F"), r, np.arange(0, n * (n + m) + 1, n + m)), shape=(n + m, n))
         self._osqp = osqp.OSQP()
-        self._osqp.setup(P, self.g.copy(), A, self._l.copy(), self._u.copy(), **OSQP_SETTINGS)
-        self._polishing = OSQP_SETTINGS["polishing"]
+        # polishing starts off and follows the active set from the first solve on (see _polish_next)
+        self._osqp.setup(P, self.g.copy(), A, self._l.copy(), self._u.copy(), **{**OSQP_SETTINGS, "polishing": False})
+        self._polishing = False
         # the compiled solver behind the wrapper: updating it directly skips the wrapper's copies
         self._core = getattr(self._osqp, "_solver", None)
         if not all(hasattr(self._core, a) for a in ("update_data_vec", "update_data_mat", "solve", "info", "solution")):
