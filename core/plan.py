@@ -10,22 +10,23 @@ import argparse
 import json
 import sys
 
+from core.cli import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILED,
+    EXIT_OK,
+    EXIT_TIMEOUT,
+    Parser,
+    report_task_error,
+)
 from core.ltl import TaskError
 from core.planner import plan_task
 from core.scene import SceneError, load_scene
 
-EXIT_PLAN, EXIT_NO_PLAN, EXIT_BAD_INPUT, EXIT_TIMEOUT = 0, 1, 2, 3
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # argparse's own errors: usage on stderr, exit 2
-        self.print_usage(sys.stderr)
-        print(f"error: {message}", file=sys.stderr)
-        raise SystemExit(EXIT_BAD_INPUT)
+EXIT_PLAN, EXIT_NO_PLAN = EXIT_OK, EXIT_FAILED
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(
+    p = Parser(
         prog="python -m core.plan",
         description="Plan a pick-and-place task given as a co-safe LTL formula over object.label propositions.",
         epilog="example: python -m core.plan --scene assistive 'F(meat.heat & salad.pers & X F meat.pers)'",
@@ -72,13 +73,7 @@ def main(argv: list[str] | None = None) -> int:
         scene = load_scene(args.scene)
         result = plan_task(scene, args.formula, prune=args.prune, time_budget=args.time_budget)
     except TaskError as e:
-        print(f"error: invalid formula: {e.message}", file=sys.stderr)
-        pointer = e.pointer(args.formula)
-        if pointer:
-            print(pointer, file=sys.stderr)
-        if e.hint:
-            print(f"hint: {e.hint}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return report_task_error(e, args.formula)
     except SceneError as e:
         print(f"error: invalid scene: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

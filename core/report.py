@@ -31,21 +31,16 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from core.cli import EXIT_BAD_INPUT, EXIT_OK, Parser
 from core.trace import Trace, TraceError  # noqa: E402
 
-EXIT_OK, EXIT_BAD_INPUT = 0, 2
 PLANE_NAMES = {"table": "table top", "right_wall": "r. wall", "front_wall": "f. wall"}
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):
-        self.print_usage(sys.stderr)
-        print(f"error: {message}", file=sys.stderr)
-        raise SystemExit(EXIT_BAD_INPUT)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m core.report", description="PNG figures (like thesis Figs. 6.4-6.27) from an execution trace.")
+    p = Parser(prog="python -m core.report", description="PNG figures (like thesis Figs. 6.4-6.27) from an execution trace.")
     p.add_argument("trace", metavar="TRACE", help="a trace written by `python -m core.run --trace FILE` (.npz or .jsonl)")
     p.add_argument("--out", required=True, metavar="DIR", help="directory for the PNG files (created if missing)")
     p.add_argument("--action", type=int, default=None, metavar="INDEX", help="restrict the time plots to one action (0-based)")

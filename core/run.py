@@ -27,24 +27,23 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from core.cli import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILED,
+    EXIT_OK,
+    EXIT_TIMEOUT,
+    Parser,
+    report_task_error,
+)
 from core.executor import ExecutionConfig, Executor
 from core.ltl import TaskError
 from core.planner import plan_task
 from core.scene import REGION_SHAPES, SceneError, load_scene
 from core.trace import FORMATS, TraceError, unit_of
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_TIMEOUT = 0, 1, 2, 3
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):
-        self.print_usage(sys.stderr)
-        print(f"error: {message}", file=sys.stderr)
-        raise SystemExit(EXIT_BAD_INPUT)
-
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(
+    p = Parser(
         prog="python -m core.run",
         description="Plan a pick-and-place task from a co-safe LTL formula and execute it in MuJoCo (headless).",
         epilog="example: python -m core.run --scene assistive --regions circle --trace out/task1.npz "
@@ -179,13 +178,7 @@ def main(argv: list[str] | None = None) -> int:
         with quiet_stdout():
             planning, execution = run(scene, args.formula, args.prune, args.time_budget, config)
     except TaskError as e:
-        print(f"error: invalid formula: {e.message}", file=sys.stderr)
-        pointer = e.pointer(args.formula)
-        if pointer:
-            print(pointer, file=sys.stderr)
-        if e.hint:
-            print(f"hint: {e.hint}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return report_task_error(e, args.formula)
     except SceneError as e:
         print(f"error: invalid scene: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -10,17 +10,16 @@ ever written next to the sources or into the repository.
 from __future__ import annotations
 
 import hashlib
-import importlib.metadata
 import os
 import tempfile
 from pathlib import Path
 
 import trimesh
 
+from core.robot import RobotModelError, find_urdf
+
 CONVERTER_VERSION = "1"
 """Bump to invalidate every cached conversion."""
-
-URDF_IN_PACKAGE = "robots/kinova_description/robots/kinova.urdf"
 
 
 class MeshError(RuntimeError):
@@ -30,13 +29,9 @@ class MeshError(RuntimeError):
 def robot_urdf() -> Path:
     """Path of ``kinova_description/robots/kinova.urdf`` inside the installed example-robot-data."""
     try:
-        files = importlib.metadata.files("example-robot-data") or []
-    except importlib.metadata.PackageNotFoundError:
-        raise MeshError("example-robot-data is not installed: run `pip install example-robot-data`") from None
-    for f in files:
-        if str(f).endswith(URDF_IN_PACKAGE):
-            return Path(f.locate()).resolve()
-    raise MeshError(f"example-robot-data has no {URDF_IN_PACKAGE}: reinstall `pip install -U example-robot-data`")
+        return find_urdf()
+    except RobotModelError as exc:
+        raise MeshError(str(exc)) from None
 
 
 def cache_root() -> Path:
