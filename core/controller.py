@@ -53,6 +53,9 @@ __all__ = ["MotionController", "StepResult", "WorldState", "ControlError"]
 
 STATUSES = ("running", "converged", "stalled", "infeasible", "solver_error")
 
+ACCELERATION_WIDENING = (1.0, 3.0, 10.0, None)
+"""Factors tried on ``max_acceleration`` when the bounded QP is infeasible; None: no bound (ours)."""
+
 
 class ControlError(ValueError):
     """An action the controller cannot set up (unknown object or location, scene without geometry)."""
@@ -262,14 +265,17 @@ class MotionController:
         for lim in self.limits:
             lim.bounds(q, qp.box_lo, qp.box_hi)
         if p.max_acceleration:
-            dv = p.max_acceleration * p.period
             box = qp.box_lo.copy(), qp.box_hi.copy()
-            np.maximum(qp.box_lo, np.minimum(self._qdot_prev - dv, box[1]), out=qp.box_lo)
-            np.minimum(qp.box_hi, np.maximum(self._qdot_prev + dv, box[0]), out=qp.box_hi)
-            res = qp.solve()
-            if res.status != "solved":  # cannot slow down in time: drop the acceleration bound this step
+            # cannot slow down in time within the bound: widen it step by step, last drop it (this step only)
+            for widen in ACCELERATION_WIDENING:
                 qp.box_lo[:], qp.box_hi[:] = box
+                if widen is not None:
+                    dv = widen * p.max_acceleration * p.period
+                    np.maximum(qp.box_lo, np.minimum(self._qdot_prev - dv, box[1]), out=qp.box_lo)
+                    np.minimum(qp.box_hi, np.maximum(self._qdot_prev + dv, box[0]), out=qp.box_hi)
                 res = qp.solve()
+                if res.status == "solved":
+                    break
         else:
             res = qp.solve()
         self.steps += 1

@@ -1,6 +1,6 @@
-"""Thesis tasks 1 and 2 (eqs. 6.1, 6.2) planned and executed end to end in MuJoCo, both region shapes.
+"""Thesis tasks 1-4 (eqs. 6.1-6.4) planned and executed end to end in MuJoCo, both region shapes.
 
-Each run is executed once per module (about 30 s of simulated time, a few seconds of wall time) and
+Each run is executed once per module (30-70 s of simulated time, a few seconds of wall time) and
 checked against the issue's "done when": the plan runs to the end, every object ends inside the
 region its last transfer named (whole footprint, resting, upright within 10°), the placements seen in
 the simulation satisfy the formula, no object that was not being moved is displaced by more than
@@ -18,7 +18,7 @@ from core.planner import THESIS_TASKS, plan_task
 from core.scene import INTER, load_scene
 from core.steps import ActionKind
 
-TASKS = {k: THESIS_TASKS[k] for k in (1, 2)}
+TASKS = THESIS_TASKS
 CASES = [(task, shape) for task in TASKS for shape in ("square", "circle")]
 DISTANCE_FLOOR = -1e-3
 """No signed distance (m) below -1 mm; the line-cone value is an angle: no more than 1 mrad past its limit."""
