@@ -34,7 +34,8 @@ from studio.planning import PlanningJob, PlanningOutcome
 from studio.primitives import PrimitiveView
 from studio.robot_view import RobotView
 from studio.run_state import Event, Phase, Refused, RunStateMachine
-from studio.scene_view import REGION_HANDLE_OFFSET, add_gizmos, add_region, add_static_scene, configure_lighting, region_top
+from studio.scene_view import (FAST_MATERIAL, REGION_HANDLE_OFFSET, RICH_MATERIAL, add_gizmos, add_region, add_static_scene,
+                               configure_lighting, region_top, set_detailed_look)
 from studio.sim_runner import ExecutionUnavailable, make_runner
 from studio.tasks import preset_by_title
 
@@ -197,6 +198,7 @@ class Studio:
         ui.show_pruned.on_update(g(lambda _: self._draw_automaton()))
         ui.drag_mode.on_update(g(lambda _: self._show_gizmos(ui.drag_mode.value)))
         ui.rich_lighting.on_update(g(lambda _: configure_lighting(self.server.scene, bool(ui.rich_lighting.value))))
+        ui.detailed_look.on_update(g(lambda _: self.set_detailed_look(bool(ui.detailed_look.value))))
         ui.show_trail.on_update(g(lambda _: self._mark_dirty()))
         ui.show_trunk.on_update(g(lambda _: self._mark_dirty()))
         for cb in ui.primitives.values():
@@ -209,6 +211,14 @@ class Studio:
     def _mark_dirty(self) -> None:
         self._view_dirty = True
         self._roi_key = object()  # force the trunk to be redrawn
+
+    def _material(self) -> str:
+        return RICH_MATERIAL if bool(self.ui.detailed_look.value) else FAST_MATERIAL
+
+    def set_detailed_look(self, detailed: bool) -> None:
+        """PBR materials and the ground grid, or (default) toon materials without the grid."""
+        set_detailed_look(self.handles, detailed)
+        self.robot_view.set_material(self._material())
 
     def choose_preset(self, title: str) -> None:
         preset = preset_by_title(title)
@@ -443,7 +453,8 @@ class Studio:
         self._close_live()
         for name, handle in self.handles.regions.items():
             handle.remove()
-            self.handles.regions[name] = add_region(self.server.scene, self.scene, name, self.region_centres[name])
+            self.handles.regions[name] = add_region(self.server.scene, self.scene, name, self.region_centres[name],
+                                                    material=self._material())
         self._restore_start_positions()
         if self.machine.phase not in (Phase.IDLE, Phase.READY):
             self.machine.fire(Event.RESET)

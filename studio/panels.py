@@ -54,6 +54,7 @@ class Panels:
     show_trail: viser.GuiCheckboxHandle
     drag_mode: viser.GuiCheckboxHandle
     rich_lighting: viser.GuiCheckboxHandle
+    detailed_look: viser.GuiCheckboxHandle
     primitives: dict[str, viser.GuiCheckboxHandle]
     # left panel
     show_pruned: viser.GuiCheckboxHandle
@@ -106,6 +107,8 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
         drag_mode = gui.add_checkbox("Drag objects and regions", False, hint="show transform handles")
         rich_lighting = gui.add_checkbox("Environment lighting and shadows", False,
                                          hint="prettier, but slow with software WebGL")
+        detailed_look = gui.add_checkbox("Detailed materials and ground grid", False,
+                                         hint="PBR materials and a floor grid; slower with software WebGL")
         with gui.add_folder("Constraint primitives"):
             prims = {k: gui.add_checkbox(label, False) for k, label in PRIMITIVES.items()}
 
@@ -120,6 +123,6 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
     return Panels(
         preset, sentence, formula, task_error, prune, plan, cancel, progress, planning_text, plan_view,
         run, pause, step, reset, speed_dd, run_status, replan,
-        regions, show_trunk, show_trail, drag_mode, rich_lighting, prims,
+        regions, show_trunk, show_trail, drag_mode, rich_lighting, detailed_look, prims,
         show_pruned, automaton, plots_tab,
     )

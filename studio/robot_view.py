@@ -98,9 +98,10 @@ def pose_of(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 class RobotView:
     """The robot in the viewer: one frame per link, meshes as its children."""
 
-    def __init__(self, api: viser.SceneApi, robot: Jaco, root: str = "/robot"):
+    def __init__(self, api: viser.SceneApi, robot: Jaco, root: str = "/robot", material: str = "toon3"):
         self.robot = robot
         self.frames: dict[str, viser.FrameHandle] = {}
+        self.meshes: list[viser.MeshHandle] = []
         visuals = urdf_visuals(robot.urdf_path)
         placements = robot.link_placements(robot.home if robot.home is not None else np.zeros(6))
         for link in dict.fromkeys(v.link for v in visuals):
@@ -113,7 +114,7 @@ class RobotView:
                 continue
             verts, faces = load_mesh(v.mesh)
             wxyz, pos = pose_of(v.origin)
-            api.add_mesh_simple(
+            self.meshes.append(api.add_mesh_simple(
                 f"{root}/{v.link}/mesh{i}",
                 verts,
                 faces,
@@ -122,7 +123,14 @@ class RobotView:
                 position=pos,
                 cast_shadow=False,
                 receive_shadow=False,
-            )
+                material=material,
+            ))
+
+    def set_material(self, material: str) -> None:
+        """``standard`` (PBR) or ``toon3`` (cheaper to shade in software WebGL) for every link mesh."""
+        for mesh in self.meshes:
+            if mesh.material != material:
+                mesh.material = material
 
     def set_links(self, links: dict[str, tuple[np.ndarray, np.ndarray]], q: np.ndarray) -> None:
         """Place the link frames at simulated body poses (position, wxyz), fingers included; links the

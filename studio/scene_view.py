@@ -15,6 +15,12 @@ import viser
 from core.scene import Scene
 
 REGION_THICKNESS = 0.002
+FAST_MATERIAL = "toon3"
+"""Material of every box and robot mesh by default. Software WebGL (SwiftShader) spends most of a
+frame shading pixels: at 822x900 one frame of the studio scene took 53 ms with viser's ``standard``
+(PBR) material and the ground grid, 47 ms with ``toon3``, 40 ms without the grid (median of
+``gl.render`` + ``readPixels``). The PBR look and the grid stay one View toggle away."""
+RICH_MATERIAL = "standard"
 LABEL_HEIGHT = 0.012
 REGION_HANDLE_OFFSET = np.array([-0.065, 0.065, 0.0])
 """Where a region's drag handle sits relative to its centre: off the centre, where the object's
@@ -31,6 +37,9 @@ class SceneHandles:
     """Handles the stream loop and the drag callbacks need."""
 
     objects: dict[str, viser.BoxHandle] = field(default_factory=dict)
+    boxes: list[viser.BoxHandle] = field(default_factory=list)
+    """Table, walls and seat (their material follows the detailed-look toggle)."""
+    grid: viser.SceneNodeHandle | None = None
     object_labels: dict[str, viser.LabelHandle] = field(default_factory=dict)
     regions: dict[str, viser.SceneNodeHandle] = field(default_factory=dict)
     object_gizmos: dict[str, viser.TransformControlsHandle] = field(default_factory=dict)
@@ -49,20 +58,35 @@ def configure_lighting(api: viser.SceneApi, rich: bool) -> None:
     api.configure_default_lights(True, cast_shadow=rich)
 
 
+def set_detailed_look(handles: "SceneHandles", detailed: bool) -> None:
+    """PBR materials and the ground grid (detailed) or toon materials and no grid (default, fast)."""
+    material = RICH_MATERIAL if detailed else FAST_MATERIAL
+    for box in [*handles.boxes, *handles.regions.values(), *handles.objects.values()]:
+        if box.material != material:
+            box.material = material
+    if handles.grid is not None:
+        handles.grid.visible = detailed
+
+
 def add_static_scene(api: viser.SceneApi, scene: Scene) -> SceneHandles:
     """Add every scene-file element under ``/world``; return the handles of the movable ones."""
     api.set_up_direction("+z")
     configure_lighting(api, rich=False)
     api.add_light_hemisphere("/lights/hemisphere", sky_color=(255, 255, 255), ground_color=(120, 110, 100), intensity=1.2)
-    api.add_grid("/world/grid", width=3.0, height=3.0, cell_size=0.1, position=(0.2, 0.0, scene.table_top - 0.25))
-    if scene.table is not None:
-        api.add_box("/world/table", rgb(scene.table.colour), tuple(scene.table.size), position=tuple(scene.table.center))
-    for wall in scene.walls:
-        api.add_box(f"/world/walls/{wall.name}", rgb(wall.colour), tuple(wall.size), position=tuple(wall.center), opacity=0.35)
-    for part in scene.seat:
-        api.add_box(f"/world/seat/{part.name}", rgb(part.colour), tuple(part.size), position=tuple(part.center))
-
     handles = SceneHandles()
+    handles.grid = api.add_grid("/world/grid", width=3.0, height=3.0, cell_size=0.1, position=(0.2, 0.0, scene.table_top - 0.25),
+                                visible=False)
+    m = FAST_MATERIAL
+    if scene.table is not None:
+        handles.boxes.append(api.add_box("/world/table", rgb(scene.table.colour), tuple(scene.table.size),
+                                         position=tuple(scene.table.center), material=m))
+    for wall in scene.walls:
+        handles.boxes.append(api.add_box(f"/world/walls/{wall.name}", rgb(wall.colour), tuple(wall.size),
+                                         position=tuple(wall.center), opacity=0.35, material=m))
+    for part in scene.seat:
+        handles.boxes.append(api.add_box(f"/world/seat/{part.name}", rgb(part.colour), tuple(part.size),
+                                         position=tuple(part.center), material=m))
+
     for loc in scene.locations:
         if loc.center is None:
             continue
@@ -72,7 +96,7 @@ def add_static_scene(api: viser.SceneApi, scene: Scene) -> SceneHandles:
         center = scene.location(placement[obj.name]).center
         pos = (0.0, 0.0, scene.table_top + obj.size / 2) if center is None else (center[0], center[1], scene.table_top + obj.size / 2)
         handles.objects[obj.name] = api.add_box(
-            f"/world/objects/{obj.name}", rgb(obj.colour), (obj.size,) * 3, position=pos
+            f"/world/objects/{obj.name}", rgb(obj.colour), (obj.size,) * 3, position=pos, material=m
         )
         handles.object_labels[obj.name] = api.add_label(
             f"/world/objects/{obj.name}/label", obj.name, position=(0.0, 0.0, obj.size / 2 + 0.01), anchor="bottom-center", font_screen_scale=0.8
@@ -80,17 +104,19 @@ def add_static_scene(api: viser.SceneApi, scene: Scene) -> SceneHandles:
     return handles
 
 
-def add_region(api: viser.SceneApi, scene: Scene, name: str, center: np.ndarray) -> viser.SceneNodeHandle:
+def add_region(api: viser.SceneApi, scene: Scene, name: str, center: np.ndarray,
+               material: str = FAST_MATERIAL) -> viser.SceneNodeHandle:
     """A region as a thin square (side L) or disc (radius R) on the table (§6.3.1), with its label."""
     loc = scene.location(name)
     colour = rgb(loc.colour)
     pos = (float(center[0]), float(center[1]), region_top(scene))
     if scene.region_shape == "square":
-        node = api.add_box(f"/world/regions/{name}", colour, (scene.square_side, scene.square_side, REGION_THICKNESS), position=pos)
+        node = api.add_box(f"/world/regions/{name}", colour, (scene.square_side, scene.square_side, REGION_THICKNESS), position=pos,
+                           material=material)
     else:
         node = api.add_cylinder(
             f"/world/regions/{name}", radius=scene.circle_radius, height=REGION_THICKNESS, color=colour, radial_segments=48,
-            position=pos,
+            position=pos, material=material,
         )
     api.add_label(  # a child: it moves with the region
         f"/world/regions/{name}/label",

@@ -280,3 +280,21 @@ def test_a_failed_run_names_the_action_and_allows_reset_and_replan(studio):
     assert "failed" in studio.ui.run_status.content  # refused, with the reason
     studio.commands["reset"]()
     assert studio.machine.phase is Phase.READY
+
+
+def test_detailed_look_toggle_switches_materials_and_grid(studio):
+    """Fast look by default (toon materials, no grid); the View toggle brings PBR and the grid back,
+    also for regions redrawn after a shape switch."""
+    h = studio.handles
+    meshes = [*h.boxes, *h.regions.values(), *h.objects.values(), *studio.robot_view.meshes]
+    assert meshes and all(m.material == "toon3" for m in meshes)
+    assert h.grid is not None and not h.grid.visible
+    studio.ui.detailed_look.value = True
+    studio.set_detailed_look(True)
+    assert all(m.material == "standard" for m in meshes) and h.grid.visible
+    studio.set_region_shape("circle")
+    assert all(r.material == "standard" for r in h.regions.values())
+    studio.ui.detailed_look.value = False
+    studio.set_detailed_look(False)
+    assert all(m.material == "toon3" for m in [*h.boxes, *h.regions.values(), *studio.robot_view.meshes])
+    assert not h.grid.visible
