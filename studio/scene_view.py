@@ -19,7 +19,13 @@ FAST_MATERIAL = "toon3"
 """Material of every box and robot mesh by default. Software WebGL (SwiftShader) spends most of a
 frame shading pixels: at 822x900 one frame of the studio scene took 53 ms with viser's ``standard``
 (PBR) material and the ground grid, 47 ms with ``toon3``, 40 ms without the grid (median of
-``gl.render`` + ``readPixels``). The PBR look and the grid stay one View toggle away."""
+``gl.render`` + ``readPixels``). The PBR look and the grid stay one View toggle away.
+
+Measured and not worth changing (same method): dropping one of the default lights or the hemisphere
+light, opaque walls, and 25-30 instead of 40 pose updates per second (the page renders continuously
+while updates arrive, so the rate of updates does not change the cost of a frame). Unlit materials
+would save another ~10 ms but viser's boxes and meshes do not offer them; viser's own background
+quad (~4 ms) and multisampling are not configurable from Python."""
 RICH_MATERIAL = "standard"
 LABEL_HEIGHT = 0.012
 REGION_HANDLE_OFFSET = np.array([-0.065, 0.065, 0.0])
