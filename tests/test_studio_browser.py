@@ -72,7 +72,10 @@ def test_plan_and_run_task_1_to_success(studio_url, browser):
     page = open_page(browser, studio_url)
     choose_task(page, "Task 2")
     choose_task(page, "Task 1")
-    assert page.locator("textarea").first.input_value() == THESIS_TASKS[0].formula
+    from playwright.sync_api import expect
+
+    # the formula arrives from the server after the choice: wait for it (it lost the race at times)
+    expect(page.locator("textarea").first).to_have_value(THESIS_TASKS[0].formula, timeout=10_000)
     page.get_by_role("button", name="Plan", exact=True).click()
     plan = page.locator("[data-studio=plan]")
     plan.wait_for(timeout=30_000)
