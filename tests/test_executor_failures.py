@@ -6,21 +6,9 @@ import numpy as np
 import pytest
 
 from core.executor import FAILURE_REASONS, ExecutionConfig, Executor
-from core.scene import load_scene
-from core.sim import SimWorld
 from core.steps import ActionKind, ExecutedAction, transfer_actions
 
 pytestmark = pytest.mark.sim
-
-
-@pytest.fixture(scope="module")
-def scene():
-    return load_scene("assistive")
-
-
-@pytest.fixture(scope="module")
-def world(scene):
-    return SimWorld(scene)
 
 
 @pytest.fixture()

@@ -12,12 +12,6 @@ from core.ltl import (
     parse_task,
 )
 from core.planner import TABLE_6_1, THESIS_TASKS
-from core.scene import load_scene
-
-
-@pytest.fixture(scope="module")
-def scene():
-    return load_scene("assistive")
 
 
 @pytest.mark.parametrize("task", [1, 2, 3, 4])

@@ -6,13 +6,8 @@ import pytest
 
 from core.ltl import TaskError
 from core.planner import THESIS_TASKS, Plan, PlanResult, Transfer, plan_task
-from core.scene import INTER, SceneError, load_scene
+from core.scene import INTER, SceneError
 from core.steps import TRANSFER_SEQUENCE, ActionKind
-
-
-@pytest.fixture(scope="module")
-def scene():
-    return load_scene("assistive")
 
 
 def test_result_and_plan_follow_the_contract(scene):

@@ -19,16 +19,6 @@ from core.sim.world import ARM, ARM_JOINTS, FINGER_JOINTS, OBJECT, STATIC
 REPO = Path(__file__).resolve().parent.parent
 
 
-@pytest.fixture(scope="module")
-def scene():
-    return load_scene("assistive")
-
-
-@pytest.fixture(scope="module")
-def world(scene):
-    return SimWorld(scene)
-
-
 @pytest.fixture()
 def fresh(world):
     world.reset()
