@@ -25,15 +25,10 @@ from core.steps import ExecutedAction, transfer_actions
 __all__ = ["plan_task", "PlanResult", "Plan", "PlanNode", "Transfer", "TaskError", "THESIS_TASKS"]
 
 THESIS_TASKS: dict[int, str] = {
-    1: "F(meat.heat & salad.pers & X F meat.pers)",
-    2: "F(book.book & !salad.pers & !meat.heat & X F(book.book & F salad.pers & F meat.heat & "
-    "X F(book.book & salad.pers & X F(salad.pers & meat.pers))))",
-    3: "F(pen.pers & !salad.cool & !meat.heat & !meat.pers & !salad.pers & F(pen.pers & salad.cool & "
-    "meat.heat & !meat.pers & !salad.pers & book.pers & F(meat.pers & salad.pers)))",
-    4: "F(pen.pers & book.book & !meat.heat & !salad.cool & !meat.pers & !salad.pers & !salad.prep & "
-    "!meat.wait & F(meat.heat & F salad.cool) & F(meat.pers & F salad.pers) & F(salad.prep & F meat.wait))",
+    int(t.title.split()[-1]): t.formula for t in load_scene("assistive").tasks if t.title.startswith("Task ")
 }
-"""The thesis's tasks 1-4 (eqs. 6.1-6.4) in Spot's syntax (SPEC.md)."""
+"""The thesis's tasks 1-4 (eqs. 6.1-6.4) in Spot's syntax (SPEC.md), read from the ``[[tasks]]``
+presets of ``scenes/assistive.toml`` (one source for the studio, the benchmarks and the tests)."""
 
 TABLE_6_1: dict[int, dict] = {
     1: {"states": 3, "edges": 5, "explored": 16975, "seconds": 1.65},

@@ -56,6 +56,15 @@ class Location:
 
 
 @dataclass(frozen=True)
+class TaskPreset:
+    """A task the scene offers: a title, the sentence it says in words, and its co-safe LTL formula."""
+
+    title: str
+    sentence: str
+    formula: str
+
+
+@dataclass(frozen=True)
 class Box:
     """Static visual/collision geometry: an axis-aligned box."""
 
@@ -110,7 +119,11 @@ class Scene:
     walls: tuple[Box, ...] = ()
     wall_planes: tuple[ConstraintPlane, ...] = ()
     seat: tuple[Box, ...] = ()
+    tasks: tuple[TaskPreset, ...] = ()
+    """The scene's ``[[tasks]]`` presets, validated against its propositions at load."""
     source: str = ""
+    data: dict = field(default_factory=dict, repr=False, compare=False)
+    """The parsed TOML the scene was built from (what :mod:`core.scene_file` writes back)."""
     _loc_index: dict = field(default_factory=dict, repr=False, compare=False)
 
     # ---- names -------------------------------------------------------------------------------
@@ -187,6 +200,10 @@ class Scene:
             raise SceneError(f"regions must be one of {', '.join(REGION_SHAPES)}, not {shape!r}")
         return dataclasses.replace(self, region_shape=shape)
 
+    def task(self, title: str) -> TaskPreset | None:
+        """The preset titled ``title``, or None."""
+        return next((t for t in self.tasks if t.title == title), None)
+
 
 # ---- loading ---------------------------------------------------------------------------------
 
@@ -204,6 +221,11 @@ def resolve_scene_path(name_or_path: str | Path) -> Path:
     raise SceneError(
         f"no scene {str(name_or_path)!r}: give a scene name ({', '.join(available)}) or a path to a .toml file"
     )
+
+
+def scene_files() -> tuple[Path, ...]:
+    """The scene files of ``scenes/``, by name."""
+    return tuple(sorted(SCENES_DIR.glob("*.toml")))
 
 
 def load_scene(name_or_path: str | Path = "assistive", regions: str | None = None) -> Scene:
@@ -286,14 +308,18 @@ class _Reader:
             self.fail(key, f"unknown key(s) {', '.join(extra)}; allowed: {', '.join(sorted(allowed))}")
 
 
-def scene_from_dict(data: dict, source: str = "<scene>") -> Scene:
-    """Build a validated :class:`Scene` from parsed TOML (see ``scenes/assistive.toml``)."""
+SCENE_KEYS = ("name", "description", "object_size", "regions", "objects", "locations", "robot", "table", "walls",
+              "seat", "tasks")
+
+
+def scene_from_dict(data: dict, source: str = "<scene>", allow_empty: bool = False) -> Scene:
+    """Build a validated :class:`Scene` from parsed TOML (see ``scenes/assistive.toml``).
+
+    ``allow_empty`` accepts a scene without objects or locations (a blank scene being edited);
+    a scene file needs at least one of each.
+    """
     r = _Reader(source)
-    r.unknown(
-        data,
-        "scene",
-        {"name", "description", "object_size", "regions", "objects", "locations", "robot", "table", "walls", "seat"},
-    )
+    r.unknown(data, "scene", set(SCENE_KEYS))
     name = r.string(data, "name", default=Path(source).stem)
     size = r.number(data, "object_size", default=0.08, positive=True)
 
@@ -309,8 +335,8 @@ def scene_from_dict(data: dict, source: str = "<scene>") -> Scene:
     if radius - size * math.sqrt(2) / 2 <= 0:
         r.fail("regions.circle_radius", f"{radius} leaves no room for a cuboid of side {size}: need R > l*sqrt(2)/2")
 
-    locs_raw = r.table(data, "locations")
-    if not locs_raw:
+    locs_raw = r.table(data, "locations", required=not allow_empty)
+    if not locs_raw and not allow_empty:
         r.fail("locations", "must name at least one location")
     locations = []
     for lname, ld in locs_raw.items():
@@ -327,8 +353,8 @@ def scene_from_dict(data: dict, source: str = "<scene>") -> Scene:
             center = np.array([xy[0], xy[1], 0.0])
         locations.append(Location(lname, label, center, r.colour(ld, f"{key}.colour")))
 
-    objs_raw = r.table(data, "objects")
-    if not objs_raw:
+    objs_raw = r.table(data, "objects", required=not allow_empty)
+    if not objs_raw and not allow_empty:
         r.fail("objects", "must name at least one object")
     if len(objs_raw) > len(locations):
         r.fail("objects", f"{len(objs_raw)} objects do not fit in {len(locations)} locations (one object per location)")
@@ -359,10 +385,40 @@ def scene_from_dict(data: dict, source: str = "<scene>") -> Scene:
         square_side=side,
         circle_radius=radius,
         source=source,
+        data=data,
     )
+    scene = dataclasses.replace(scene, tasks=_tasks(scene, data, r))
     if "robot" not in data:
         return scene
     return _with_geometry(scene, data, r)
+
+
+def _tasks(scene: Scene, data: dict, r: _Reader) -> tuple[TaskPreset, ...]:
+    """The ``[[tasks]]`` presets, each formula checked like a typed one (syntax, co-safety, the
+    scene's propositions: ``core.ltl.parse_task``); a bad one is refused naming the preset."""
+    raw = data.get("tasks", [])
+    if not isinstance(raw, list):
+        r.fail("tasks", "must be an array of tables [[tasks]] with title, sentence and formula")
+    from core.ltl import TaskError, parse_task  # core.ltl does not import the scene module
+
+    out: list[TaskPreset] = []
+    for i, td in enumerate(raw):
+        key = f"tasks.{i}"
+        if not isinstance(td, dict):
+            r.fail(key, "must be a table with title, sentence and formula")
+        r.unknown(td, key, {"title", "sentence", "formula"})
+        title = r.string(td, f"{key}.title")
+        if not title.strip():
+            r.fail(f"{key}.title", "must not be empty")
+        if any(t.title == title for t in out):
+            r.fail(f"{key}.title", f"preset {title!r} is defined twice; give each preset its own title")
+        formula = r.string(td, f"{key}.formula")
+        try:
+            parse_task(formula, scene)
+        except TaskError as e:
+            r.fail(f"{key}.formula", f"preset {title!r}: {e.message}" + (f" ({e.hint})" if e.hint else ""))
+        out.append(TaskPreset(title, r.string(td, f"{key}.sentence", default=""), formula))
+    return tuple(out)
 
 
 def _with_geometry(scene: Scene, data: dict, r: _Reader) -> Scene:

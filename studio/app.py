@@ -28,15 +28,15 @@ from core.scene import INTER, REGION_SHAPES, Scene
 from studio import fragments
 from studio.automaton_view import automaton_svg, graph_from_automaton
 from studio.execution import LiveRun, Snapshot, StepReport
-from studio.panels import SPEEDS, build_panels
+from studio.panels import CUSTOM_HINT, SPEEDS, build_panels
 from studio.plots import LivePlots
 from studio.planning import PlanningJob, PlanningOutcome
-from studio.primitives import PrimitiveView
 from studio.robot_view import RobotView
 from studio.run_state import Event, Phase, Refused, RunStateMachine
 from studio.scene_view import (FAST_MATERIAL, REGION_HANDLE_OFFSET, RICH_MATERIAL, add_gizmos, add_region, add_static_scene,
                                configure_lighting, region_top, set_detailed_look)
 from studio.sim_runner import ExecutionUnavailable, make_runner
+from studio.stage import Stage
 from studio.tasks import preset_by_title
 
 log = logging.getLogger("studio")
@@ -44,12 +44,6 @@ log = logging.getLogger("studio")
 FPS = float(os.environ.get("STUDIO_FPS", "40"))
 """Stream loop rate (frames per second pushed to the browsers); ``STUDIO_FPS`` overrides."""
 PLOT_HZ = 8.0
-TRAIL_MIN_STEP = 0.004
-"""Metres the end-effector must move before a new trail point is recorded."""
-TRAIL_MAX_POINTS = 4000
-TRAIL_PERIOD = 0.25
-"""Seconds between two re-sends of the trail (it grows; re-sending it every frame costs the page)."""
-TRAIL_COLOUR = (230, 0, 150)
 MAX_FORMULA_CHARS = 2000
 
 
@@ -123,8 +117,6 @@ class Studio:
         self._stop = threading.Event()
         self.frames_sent = 0
         self.last_report: StepReport | None = None
-        self._dragging: set[str] = set()
-        """Objects whose handle a person is holding (the stream loop leaves those handles alone)."""
         self._reports: deque[tuple[LiveRun | None, StepReport]] = deque()
 
         self.region_centres = {loc.name: np.array(loc.center, dtype=float) for loc in scene.locations}
@@ -137,17 +129,9 @@ class Studio:
         self.handles = add_static_scene(api, scene)
         add_gizmos(api, scene, self.handles)
         self.robot_view = RobotView(api, self.robot)
-        self.primitives = PrimitiveView(api)
-        self.trunk_handle = None
-        self._roi_key = None
-        self.trail: list[np.ndarray] = []
-        self.trail_handle = None
-        self._trail_sent = 0
-        self._trail_time = 0.0
+        self.stage = Stage(server, self.robot_view, self.handles)
         self._last_plot = 0.0
         self._last_action: int | None = -1
-        self._last_q: np.ndarray | None = None
-        self._view_dirty = True
         self.speed = float(speed)
 
         server.initial_camera.position = (1.55, -1.05, 1.15)
@@ -209,8 +193,7 @@ class Studio:
             gizmo.on_update(g(functools.partial(self.drag_region, name)))
 
     def _mark_dirty(self) -> None:
-        self._view_dirty = True
-        self._roi_key = object()  # force the trunk to be redrawn
+        self.stage.redraw_trunk()
 
     def _material(self) -> str:
         return RICH_MATERIAL if bool(self.ui.detailed_look.value) else FAST_MATERIAL
@@ -221,9 +204,9 @@ class Studio:
         self.robot_view.set_material(self._material())
 
     def choose_preset(self, title: str) -> None:
-        preset = preset_by_title(title)
+        preset = preset_by_title(self.scene, title)
         if preset is None:
-            self.ui.sentence.content = "*Type a co-safe LTL formula over the propositions below.*"
+            self.ui.sentence.content = CUSTOM_HINT
             return
         self.ui.sentence.content = f"*{preset.sentence}*"
         self.ui.formula.value = preset.formula
@@ -391,8 +374,7 @@ class Studio:
             except ExecutionUnavailable as e:
                 raise Refused(f"cannot execute: {e}") from None
             self.live = LiveRun(runner, self._run_report, speed=self.speed)
-            self.trail.clear()
-            self._trail_sent = -1
+            self.stage.clear_trail()
             self.plots.clear()
         return self.live
 
@@ -422,8 +404,7 @@ class Studio:
         self.machine.fire(Event.RESET)
         self._close_live()
         self._restore_start_positions()
-        self.trail.clear()
-        self._trail_sent = -1
+        self.stage.clear_trail()
         self.plots.clear()
         self._render_plan(None, 0)
         self._draw_automaton()
@@ -536,9 +517,9 @@ class Studio:
         z = self.scene.table_top + half
         pos = np.array([xy[0], xy[1], max(float(p[2]), z)])
         if getattr(event, "phase", "update") == "end":
-            self._dragging.discard(name)
+            self.stage.dragging.discard(name)
         else:
-            self._dragging.add(name)
+            self.stage.dragging.add(name)
         if self.live is not None:
             self.live.move_object(name, pos)
         else:
@@ -560,7 +541,7 @@ class Studio:
         self.handles.regions[name].position = (xy[0], xy[1], region_top(self.scene))
         if self.live is not None:
             self.live.move_region(name, centre)
-        self._roi_key = object()
+        self.stage.redraw_trunk()
 
     # ---- the page ---------------------------------------------------------------------------------
     def _say_run(self, kind: str, text: str, detail: str = "") -> None:
@@ -606,26 +587,8 @@ class Studio:
         live = self.live
         snap = live.snapshot() if live is not None else self.static_snapshot()
         with self.server.atomic():
-            if snap.links is not None:
-                self.robot_view.set_links(snap.links, snap.q)
-                self._last_q = None
-            elif self._last_q is None or not np.array_equal(self._last_q, snap.q):
-                self.robot_view.update(snap.q)
-                self._last_q = np.array(snap.q, copy=True)
-            for name, (pos, wxyz) in snap.objects.items():
-                box = self.handles.objects.get(name)
-                if box is None:
-                    continue
-                if not np.allclose(box.position, pos, atol=1e-5) or not np.allclose(box.wxyz, wxyz, atol=1e-5):
-                    box.position = tuple(float(v) for v in pos)
-                    box.wxyz = tuple(float(v) for v in wxyz)
-                gizmo = self.handles.object_gizmos.get(name)
-                if (gizmo is not None and gizmo.visible and name not in self._dragging
-                        and not np.allclose(gizmo.position, pos, atol=1e-3)):
-                    gizmo.position = tuple(float(v) for v in pos)  # the handle follows a carried object
-            self._update_trail(snap, live is not None)
-            self._update_trunk(snap)
-            self.primitives.update(snap, {k: bool(cb.value) for k, cb in self.ui.primitives.items()})
+            self.stage.frame(snap, live is not None, bool(self.ui.show_trail.value), bool(self.ui.show_trunk.value),
+                             {k: bool(cb.value) for k, cb in self.ui.primitives.items()})
             if snap.action_index != self._last_action:
                 self._last_action = snap.action_index
                 if self.plan is not None and live is not None:
@@ -634,50 +597,6 @@ class Studio:
                     self._render_plan(current, done)
                     self._draw_automaton()
             self._update_plots(snap, live is not None)
-
-    def _update_trail(self, snap: Snapshot, live: bool) -> None:
-        if live and (not self.trail or np.linalg.norm(self.trail[-1] - snap.ee) > TRAIL_MIN_STEP):
-            self.trail.append(np.asarray(snap.ee, dtype=float).copy())
-            del self.trail[:-TRAIL_MAX_POINTS]
-        show = bool(self.ui.show_trail.value) and len(self.trail) >= 2
-        if not show:
-            if self.trail_handle is not None:
-                self.trail_handle.remove()
-                self.trail_handle = None
-            self._trail_sent = -1
-            return
-        now = time.perf_counter()
-        if len(self.trail) == self._trail_sent or now - self._trail_time < TRAIL_PERIOD:
-            return
-        pts = np.asarray(self.trail, dtype=np.float32)
-        segs = np.stack([pts[:-1], pts[1:]], axis=1)
-        if self.trail_handle is not None:
-            self.trail_handle.remove()
-        self.trail_handle = self.server.scene.add_line_segments("/trail", segs, TRAIL_COLOUR, thickness=3.0, thickness_units="screen")
-        self._trail_sent = len(self.trail)
-        self._trail_time = now
-
-    def _update_trunk(self, snap: Snapshot) -> None:
-        roi = snap.region_of_interest if self.ui.show_trunk.value else None
-        key = (id(roi), snap.roi_key) if roi is not None else None
-        if key == self._roi_key:
-            return
-        self._roi_key = key
-        if self.trunk_handle is not None:
-            for h in self.trunk_handle:
-                h.remove()
-            self.trunk_handle = None
-        if roi is None:
-            return
-        verts, faces = roi.mesh()
-        verts, faces = np.asarray(verts, dtype=np.float32), np.asarray(faces, dtype=np.uint32)
-        api = self.server.scene
-        self.trunk_handle = (
-            api.add_mesh_simple("/region_of_interest/solid", verts, faces, color=(0, 140, 255), opacity=0.3,
-                                side="double", cast_shadow=False, receive_shadow=False),
-            api.add_mesh_simple("/region_of_interest/edges", verts, faces, color=(0, 90, 200), wireframe=True,
-                                cast_shadow=False, receive_shadow=False),
-        )
 
     def _update_plots(self, snap: Snapshot, live: bool) -> None:
         now = time.perf_counter()

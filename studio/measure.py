@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from studio.browser import choose_task, launch_browser, open_page, studio_process
-from studio.tasks import THESIS_TASKS
+from core.scene import load_scene
 
 PLAN_LATENCY_JS = """(prev) => new Promise((resolve, reject) => {
   const btn = [...document.querySelectorAll('button')].find(b => b.textContent.trim() === 'Plan');
@@ -67,7 +67,7 @@ def measure(url: str, repeats: int, shots: Path | None, width: int, height: int,
         page.get_by_role("button", name="Plan", exact=True).wait_for(timeout=60_000)
         time.sleep(2.0)
         out["idle_render_fps"] = round(page.evaluate(RAF_JS, 3000), 1)
-        for task in THESIS_TASKS:
+        for task in load_scene("assistive").tasks:
             choose_task(page, task.title)
             times = []
             for _ in range(repeats):

@@ -13,8 +13,9 @@ import viser
 
 from core.scene import Scene
 from studio import fragments
-from studio.tasks import CUSTOM, THESIS_TASKS
+from studio.tasks import CUSTOM, preset_titles
 
+CUSTOM_HINT = "*Type a co-safe LTL formula over the propositions below.*"
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0)
 
 PRIMITIVES = {
@@ -75,10 +76,11 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
         by_object.setdefault(p.split(".")[0], []).append(p)
 
     with tabs.add_tab("Task", viser.Icon.LIST_CHECK):
-        first = THESIS_TASKS[0]
-        preset = gui.add_dropdown("Task", [t.title for t in THESIS_TASKS] + [CUSTOM], initial_value=first.title)
-        sentence = gui.add_markdown(f"*{first.sentence}*")
-        formula = gui.add_text("Formula", first.formula, multiline=True, hint="Spot LTL: F X U G R ! & | ->; propositions object.label")
+        first = scene.tasks[0] if scene.tasks else None
+        preset = gui.add_dropdown("Task", preset_titles(scene), initial_value=first.title if first else CUSTOM)
+        sentence = gui.add_markdown(f"*{first.sentence}*" if first else CUSTOM_HINT)
+        formula = gui.add_text("Formula", first.formula if first else "", multiline=True,
+                               hint="Spot LTL: F X U G R ! & | ->; propositions object.label")
         task_error = gui.add_html("")
         with gui.add_folder("Propositions", expand_by_default=False):
             gui.add_html(fragments.propositions(by_object))

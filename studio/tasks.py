@@ -1,48 +1,27 @@
-"""The thesis's four tasks (eqs. 6.1-6.4, §6.2) as presets of the task panel.
+"""The task presets of the open scene (its ``[[tasks]]``; the thesis's four live in
+``scenes/assistive.toml``), as the Task dropdown offers them.
 
-The formulas are ``core.planner.THESIS_TASKS`` (SPEC.md, Spot's syntax); the sentences are the thesis's own.
+Typing in the formula box turns the choice into :data:`CUSTOM` (the preset's sentence is hidden).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from core.scene import Scene, TaskPreset
 
-from core.planner import THESIS_TASKS as FORMULAS
-
-
-@dataclass(frozen=True)
-class TaskPreset:
-    """A named task: the English sentence and the co-safe LTL formula that expresses it."""
-
-    number: int
-    sentence: str
-    formula: str
-
-    @property
-    def title(self) -> str:
-        return f"Task {self.number}"
+CUSTOM = "Custom"
 
 
-SENTENCES: dict[int, str] = {
-    1: "First, heat the meat and serve the salad, next serve the meat.",
-    2: "First, move book to the book region. Next, serve the salad and heat the meat in any order. "
-    "Afterward, serve the meat while the salad is being eaten. Keep the book on the book position "
-    "during the whole task execution.",
-    3: "First, move pen to the person. While the person is reading the book and making notes, cool "
-    "the salad and heat the meat in any order. Next, serve the meat and the salad in any order.",
-    4: "First, move the pen to the person and the book to the book area in any order. Also, eventually "
-    "do the following in any order: heat meat and eventually cool salad; serve meat and eventually "
-    "serve salad; prepare salad and eventually place meat in waiting area.",
-}
-"""The thesis's sentences (§6.2) for its tasks; the formulas are :data:`core.planner.THESIS_TASKS`."""
-
-THESIS_TASKS: tuple[TaskPreset, ...] = tuple(
-    TaskPreset(n, SENTENCES[n], formula) for n, formula in sorted(FORMULAS.items())
-)
-
-CUSTOM = "Custom formula"
+def preset_titles(scene: Scene) -> list[str]:
+    """The dropdown's options: the scene's presets, then :data:`CUSTOM`."""
+    return [t.title for t in scene.tasks] + [CUSTOM]
 
 
-def preset_by_title(title: str) -> TaskPreset | None:
+def preset_by_title(scene: Scene, title: str) -> TaskPreset | None:
     """The preset named ``title`` (``"Task 2"``), or None for a custom formula."""
-    return next((t for t in THESIS_TASKS if t.title == title), None)
+    return scene.task(title)
+
+
+def matching_preset(scene: Scene, formula: str) -> TaskPreset | None:
+    """The preset whose formula is ``formula`` exactly (after trimming), or None."""
+    text = formula.strip() if isinstance(formula, str) else ""
+    return next((t for t in scene.tasks if t.formula == text), None)

@@ -17,7 +17,10 @@ from studio.browser import free_port
 from studio.planning import PlanningOutcome
 from studio.run_state import Event, Phase
 from studio.scene_view import REGION_HANDLE_OFFSET
-from studio.tasks import THESIS_TASKS
+from core.scene import load_scene
+
+THESIS_TASKS = load_scene("assistive").tasks
+
 
 
 @pytest.fixture
@@ -153,7 +156,7 @@ def test_step_run_drag_and_reset(studio):
     studio.commands["pause"]()
     assert studio.machine.phase is Phase.PAUSED
     assert studio.live.snapshot().action_index == relaxed
-    assert studio.trunk_handle is not None
+    assert studio.stage.trunk_handle is not None
     assert len(studio.plots.handles["error"].data[0]) >= 2
     assert "relaxed hold" in studio.plots.caption.content
 

@@ -13,7 +13,10 @@ from pathlib import Path
 import pytest
 
 from studio.browser import CHROMIUM, choose_task, launch_browser, open_page, studio_process
-from studio.tasks import THESIS_TASKS
+from core.scene import load_scene
+
+THESIS_TASKS = load_scene("assistive").tasks
+
 
 pytestmark = pytest.mark.browser
 

@@ -12,7 +12,11 @@ import spot
 from studio import fragments
 from studio.automaton_view import MAX_LAYER_WIDTH, AutomatonGraph, automaton_svg, graph_from_automaton, layered_layout
 from studio.run_state import TRANSITIONS, Event, Phase, Refused, RunStateMachine
-from studio.tasks import THESIS_TASKS, preset_by_title
+from core.scene import load_scene
+from studio.tasks import CUSTOM, preset_by_title, preset_titles
+
+THESIS_TASKS = load_scene("assistive").tasks
+
 
 SPEC = Path(__file__).resolve().parents[2] / "shared" / "SPEC.md"
 
@@ -25,18 +29,19 @@ def spot_graph(formula: str) -> AutomatonGraph:
     return AutomatonGraph(tuple(range(a.num_states())), a.get_init_state_number(), acc, edges)
 
 
-def test_presets_are_the_thesis_tasks():
-    assert [t.number for t in THESIS_TASKS] == [1, 2, 3, 4]
-    sizes = {1: (3, 5), 2: (8, 20), 3: (4, 7), 4: (28, 218)}  # Table 6.1
+def test_presets_are_the_thesis_tasks_of_the_scene_file():
+    scene = load_scene("assistive")
+    assert preset_titles(scene) == ["Task 1", "Task 2", "Task 3", "Task 4", CUSTOM]
+    sizes = {"Task 1": (3, 5), "Task 2": (8, 20), "Task 3": (4, 7), "Task 4": (28, 218)}  # Table 6.1
     for t in THESIS_TASKS:
         g = spot_graph(t.formula)
-        assert (len(g.states), len(g.edges)) == sizes[t.number]
+        assert (len(g.states), len(g.edges)) == sizes[t.title]
         assert t.sentence.endswith(".")
     if SPEC.is_file():
         spec = SPEC.read_text()
         assert all(f"`{t.formula}`" in spec for t in THESIS_TASKS)
-    assert preset_by_title("Task 3") is THESIS_TASKS[2]
-    assert preset_by_title("Custom formula") is None
+    assert preset_by_title(scene, "Task 3") == THESIS_TASKS[2]
+    assert preset_by_title(scene, CUSTOM) is None
 
 
 @pytest.mark.parametrize("task", THESIS_TASKS, ids=lambda t: t.title)

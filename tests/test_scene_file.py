@@ -1,0 +1,91 @@
+"""Scene files written back (Save scene): TOML that tomllib reads back, equal in meaning; task presets
+from the scene file, refused at load naming the file and the preset."""
+
+from __future__ import annotations
+
+import tomllib
+
+import pytest
+
+from core.planner import THESIS_TASKS
+from core.scene import SceneError, load_scene, scene_from_dict
+from core.scene_file import meaning, scene_data, scene_toml, to_toml
+
+
+def test_saved_scene_loads_back_equal_in_meaning(tmp_path):
+    scene = load_scene("assistive", regions="circle")
+    text = scene_toml(scene, header="saved by a test\nsecond line")
+    assert text.startswith("# saved by a test\n# second line\n")
+    path = tmp_path / "mine.toml"
+    path.write_text(text)
+    back = load_scene(path)
+    assert meaning(back) == meaning(scene)
+    assert back.region_shape == "circle" and back.tasks == scene.tasks
+    # the meaning check can fail: one moved region is a different scene
+    data = scene_data(scene)
+    data["locations"]["heat"]["center"] = [-0.2, 0.364]
+    assert meaning(scene_from_dict(data)) != meaning(scene)
+
+
+def test_writer_is_read_back_by_tomllib_exactly():
+    data = {
+        "name": "odd",
+        "description": 'quotes " and \\ backslash, tab\t, newline\n and ünïcode',
+        "object_size": 0.08,
+        "objects": {"a": {"at": "l1", "colour": "#123456"}},
+        "locations": {"l1": {"label": "x", "center": [0.1, -2]}, "odd key": {"label": "y"}},
+        "seat": [{"center": [1.0, 0.0, -0.3], "size": [0.1, 0.2, 0.3]}, {"center": [0, 0, 0], "size": [1, 1, 1]}],
+        "tasks": [{"title": "T", "sentence": "", "formula": "F a.x"}],
+        "flag": True,
+        "empty": {},
+    }
+    assert tomllib.loads(to_toml(data)) == data
+    with pytest.raises(ValueError, match="finite"):
+        to_toml({"x": float("nan")})
+
+
+def test_thesis_tasks_come_from_the_scene_file():
+    scene = load_scene("assistive")
+    assert [t.title for t in scene.tasks] == ["Task 1", "Task 2", "Task 3", "Task 4"]
+    assert {int(t.title[-1]): t.formula for t in scene.tasks} == THESIS_TASKS
+    assert all(t.sentence for t in scene.tasks)
+
+
+def _with_tasks(tasks):
+    return {
+        "objects": {"book": {"at": "shelf"}},
+        "locations": {"shelf": {"label": "shelf"}, "pers": {"label": "pers"}},
+        "tasks": tasks,
+    }
+
+
+def test_a_scenes_own_presets():
+    s = scene_from_dict(_with_tasks([{"title": "Serve the book", "sentence": "Bring the book to the person.",
+                                      "formula": "F(book.pers)"}]))
+    assert s.task("Serve the book").formula == "F(book.pers)" and s.task("nope") is None
+
+
+@pytest.mark.parametrize(
+    "tasks, key, words",
+    [
+        ([{"title": "Oven", "formula": "F book.oven"}], "tasks.0.formula", "preset 'Oven'"),
+        ([{"title": "Forever", "formula": "G book.pers"}], "tasks.0.formula", "preset 'Forever'"),
+        ([{"title": "Broken", "formula": "F(book.pers"}], "tasks.0.formula", "preset 'Broken'"),
+        ([{"title": "A", "formula": "F book.pers"}, {"title": "A", "formula": "F book.shelf"}], "tasks.1.title", "twice"),
+        ([{"formula": "F book.pers"}], "tasks.0.title", "missing"),
+        ([{"title": "A", "formula": "F book.pers", "colour": 1}], "tasks.0", "unknown key"),
+        ({"title": "A"}, "tasks", "array"),
+    ],
+)
+def test_invalid_presets_are_refused_naming_file_and_preset(tasks, key, words):
+    with pytest.raises(SceneError) as e:
+        scene_from_dict(_with_tasks(tasks), source="mine.toml")
+    msg = str(e.value)
+    assert msg.startswith("mine.toml: ") and f"[{key}]" in msg and words in msg
+
+
+def test_blank_scene_only_when_asked():
+    with pytest.raises(SceneError, match=r"\[locations\]"):
+        scene_from_dict({}, source="blank.toml")
+    s = scene_from_dict({}, source="blank.toml", allow_empty=True)
+    assert s.objects == () and s.locations == () and s.propositions == ()
