@@ -6,6 +6,13 @@ held object being at ``inter``. The location graph is a star: every location is 
 and to ``inter`` (§3.3.2: "it can either stay at the same location or be held to loc_inter"). The six
 edge rules are :meth:`Abstraction.successors`; edges have unit weight (§3.4).
 
+Planning from an observed state (a replan) may start anywhere: an object may be in the gripper
+(the start node is then a HOLD node at the gripper's location) and an object may lie *loose*,
+outside every region (knocked off, put down by a person between regions). A loose object sits at a
+location of its own, ``loose:<object>``, unlabelled (its propositions are all false there) and
+adjacent to ``inter`` like every location: it can be grasped from there, never placed into. The
+abstraction has such a location only for the objects that are loose when it is built.
+
 This module is the plain, readable definition: the exhaustive reference search and the plan
 validation use it. The fast search in :mod:`core.product` implements the same graph on integers.
 """
@@ -59,17 +66,43 @@ class PlacementError(ValueError):
     """A placement override that is not a valid placement of the scene's objects."""
 
 
+LOOSE = "loose"
+"""The placement value of an object resting outside every region."""
+
+
+def loose_location(obj: str) -> str:
+    """The location of its own that a loose object occupies in the abstraction."""
+    return f"{LOOSE}:{obj}"
+
+
+def is_loose_location(loc: str) -> bool:
+    return loc.startswith(LOOSE + ":")
+
+
 class Abstraction:
     """The abstraction of a scene: objects, locations (plus ``inter``), labels, edge rules."""
 
-    def __init__(self, scene: Scene):
+    def __init__(self, scene: Scene, loose: Iterable[str] = ()):
         self.scene = scene
         self.objects: tuple[str, ...] = scene.object_names
-        self.locations: tuple[str, ...] = scene.location_names
+        unknown = sorted(set(loose) - set(self.objects))
+        if unknown:
+            raise PlacementError(f"loose object(s) {', '.join(unknown)} not in the scene; valid: {', '.join(self.objects)}")
+        self.loose: tuple[str, ...] = tuple(o for o in self.objects if o in set(loose))
+        self.placeable: frozenset[str] = frozenset(scene.location_names)
+        """Locations an object may be placed into (the scene's regions, not the loose ones)."""
+        self.locations: tuple[str, ...] = (*scene.location_names, *(loose_location(o) for o in self.loose))
         self.all_locations: tuple[str, ...] = (*self.locations, INTER)
         self.label_of: dict[str, str | None] = {loc.name: loc.label for loc in scene.locations}
+        self.label_of.update({loose_location(o): None for o in self.loose})
         self.label_of[INTER] = None
         self._index = {o: i for i, o in enumerate(self.objects)}
+
+    @classmethod
+    def for_state(cls, scene: Scene, placement: dict[str, str | None] | None) -> "Abstraction":
+        """The abstraction with a loose location for each object that ``placement`` says is loose."""
+        loose = [o for o, loc in (placement or {}).items() if loc == LOOSE]
+        return cls(scene, loose)
 
     # ---- location graph (Fig. 3.3) ----
     def adjacent(self, loc: str) -> tuple[str, ...]:
@@ -79,32 +112,55 @@ class Abstraction:
         return (loc, INTER)
 
     # ---- nodes ----
-    def placement(self, placement: dict[str, str] | None = None) -> tuple[str, ...]:
+    def placement(self, placement: dict[str, str | None] | None = None, held: str | None = None) -> tuple[str, ...]:
         """A validated placement tuple: the scene's initial one, or ``placement`` (every object on a
-        distinct location of the scene)."""
-        if placement is None:
+        distinct location of the scene, :data:`LOOSE` for a loose object of this abstraction). The
+        ``held`` object is at ``inter``; its entry may be omitted, None or ``inter``."""
+        if placement is None and held is None:
             return tuple(o.initial for o in self.scene.objects)
+        if placement is None:
+            placement = {o.name: o.initial for o in self.scene.objects}
         if not isinstance(placement, dict):
             raise PlacementError(f"a placement is a dict {{object: location}}, not {type(placement).__name__}")
         unknown = sorted(set(placement) - set(self.objects))
         if unknown:
             raise PlacementError(f"placement names unknown object(s) {', '.join(unknown)}; valid: {', '.join(self.objects)}")
-        missing = [o for o in self.objects if o not in placement]
+        if held is not None and held not in self._index:
+            raise PlacementError(f"the held object {held!r} is not in the scene; valid: {', '.join(self.objects)}")
+        missing = [o for o in self.objects if o not in placement and o != held]
         if missing:
             raise PlacementError(f"placement misses object(s) {', '.join(missing)}")
         seen: dict[str, str] = {}
+        out = []
         for o in self.objects:
-            loc = placement[o]
-            if loc not in self.label_of or loc == INTER:
-                raise PlacementError(f"{o} at unknown location {loc!r}; valid: {', '.join(self.locations)}")
+            loc = placement.get(o)
+            if o == held:
+                if loc not in (None, INTER):
+                    raise PlacementError(f"the {o} is held, so it cannot also be at {loc}")
+                out.append(INTER)
+                continue
+            if loc == LOOSE:
+                loc = loose_location(o)
+            if loc is None or loc == INTER:
+                raise PlacementError(f"the {o} is at {loc!r} but it is not the held object (held: {held or 'none'})")
+            if loc not in self.label_of or (is_loose_location(loc) and loc != loose_location(o)):
+                raise PlacementError(f"{o} at unknown location {loc!r}; valid: {', '.join(self.scene.location_names)} or {LOOSE}")
             if loc in seen:
                 raise PlacementError(f"{o} and {seen[loc]} are both at {loc} (one object per location)")
             seen[loc] = o
-        return tuple(placement[o] for o in self.objects)
+            out.append(loc)
+        return tuple(out)
 
-    def initial_node(self, placement: dict[str, str] | None = None) -> Node:
-        """v0: the empty end-effector at ``inter`` (MOVE), objects at their (initial) locations."""
-        return Node(Motion.MOVE, INTER, None, self.placement(placement))
+    def initial_node(
+        self, placement: dict[str, str | None] | None = None, held: str | None = None, gripper: str = INTER
+    ) -> Node:
+        """v0: by default the empty end-effector at ``inter`` (MOVE), objects at their initial
+        locations. From an observed state: ``held`` the object in the gripper (the node is then a
+        HOLD node), ``gripper`` the end-effector's location."""
+        if gripper not in self.label_of:
+            raise PlacementError(f"unknown gripper location {gripper!r}; valid: {', '.join(self.all_locations)}")
+        pl = self.placement(placement, held)
+        return Node(Motion.HOLD if held is not None else Motion.MOVE, gripper, held, pl)
 
     # ---- edge rules 1-6 (§3.3.2) ----
     def successors(self, v: Node) -> list[Node]:
@@ -119,8 +175,8 @@ class Abstraction:
         elif a is Motion.HOLD:
             # rule 2: hold to an adjacent location
             out.extend(Node(Motion.HOLD, l2, held, pl) for l2 in self.adjacent(loc))
-            # rule 3: place at the current location of interest
-            if loc != INTER:
+            # rule 3: place at the current location of interest (never into a loose location)
+            if loc in self.placeable:
                 out.append(Node(Motion.PLACE, loc, held, pl))
         elif a is Motion.PLACE:
             # rule 4: the location must be free of other objects; the held object lands there
@@ -156,7 +212,7 @@ class Abstraction:
         nodes over n * P(m, n-1) placements with one object held.
         """
         m, n = len(self.locations), len(self.objects)
-        if n >= m:
+        if n >= m or self.loose:
             return self.bfs_node_count()
         return (2 * m + 1) * (perm(m, n) + n * perm(m, n - 1))
 

@@ -6,10 +6,16 @@ scene's objects and labels) and raises :class:`TaskError` on bad input. :class:`
 Spot's deterministic translation (``spot.translate(f, "BA", "deterministic", "sbacc")``, the sizes of
 Table 6.1) and can prune the edges whose condition needs one object in two labels at once (§7.2).
 
+A finite plan is done when its word is a *good prefix* of the formula: every infinite continuation
+satisfies it (Kupferman & Vardi 2001). Spot's ``state_is_accepting`` is not that: in a state-based
+Büchi automaton a state on no cycle may be marked accepting at no cost (every state of
+``X(book.prep)``'s automaton is). :attr:`Automaton.goal` is the set of states whose language is
+universal, the states a good prefix ends in; :attr:`Automaton.accepting` stays Spot's marking.
+
 Letters are integer bit masks: bit ``i`` is proposition ``automaton.propositions[i]``.
 
 >>> a = Automaton.from_formula("F(meat.heat & salad.pers & X F meat.pers)")
->>> (a.num_states, a.num_edges, a.initial, sorted(a.accepting))
+>>> (a.num_states, a.num_edges, a.initial, sorted(a.goal))
 (3, 5, 1, [0])
 >>> a.step(a.initial, a.letter({"meat.heat", "salad.pers"}))
 2
@@ -294,15 +300,58 @@ def _cubes(cond, var_bit: dict[int, int]) -> tuple[tuple[int, int], ...]:
     return tuple(out)
 
 
-class Automaton:
-    """A deterministic automaton of a co-safe formula; accepting states are final (terminal).
+def universal_states(aut) -> frozenset[int]:
+    """The states of a deterministic automaton from which every infinite word is accepted.
 
-    ``states`` are 0..n-1, ``initial`` the initial state, ``accepting`` the accepting states,
-    ``edges`` the :class:`Edge` list, ``propositions`` the bit order of letters. With ``pruned``,
+    A word read from the initial state is a good prefix iff it ends in one of these. Computed on
+    Spot's SCCs in reverse topological order: a non-trivial accepting SCC whose states read every
+    letter into itself or into universal states is universal; a state on no cycle is universal
+    iff every letter leads it into a universal state (its edges' conditions cover ``true``). A
+    state in a rejecting cycle never is. The tests check this against Spot's own language
+    inclusion, state by state.
+    """
+    si = spot.scc_info(aut)
+    good: set[int] = set()
+    for c in range(si.scc_count()):  # successors have smaller numbers
+        states = list(si.states_of(c))
+        members = set(states)
+        if si.is_trivial(c):
+            allowed = good
+        elif si.is_accepting_scc(c):
+            allowed = good | members
+        else:
+            continue
+        if all(_covers(aut, s, allowed) for s in states):
+            good |= members
+    return frozenset(good)
+
+
+def _covers(aut, s: int, targets: set[int]) -> bool:
+    cond = buddy.bddfalse
+    for e in aut.out(s):
+        if e.dst in targets:
+            cond = cond | e.cond
+    return cond == buddy.bddtrue
+
+
+class Automaton:
+    """A deterministic automaton of a co-safe formula, terminal in Spot's sense.
+
+    ``states`` are 0..n-1, ``initial`` the initial state, ``goal`` the states a good prefix ends in
+    (:func:`universal_states`; final: every letter keeps a goal state in ``goal``), ``accepting``
+    Spot's accepting marking (a superset of ``goal``: it may include states on no cycle), ``edges``
+    the :class:`Edge` list, ``propositions`` the bit order of letters. With ``pruned``,
     ``full_states``/``full_edges`` give the size before pruning.
     """
 
-    def __init__(self, formula: str, aut, pruned: bool = False, full_size: tuple[int, int] | None = None):
+    def __init__(
+        self,
+        formula: str,
+        aut,
+        pruned: bool = False,
+        full_size: tuple[int, int] | None = None,
+        goal: frozenset[int] | None = None,
+    ):
         self.formula = formula
         self.spot = aut
         self.pruned = pruned
@@ -315,6 +364,7 @@ class Automaton:
         self.states = tuple(range(self.num_states))
         self.initial = aut.get_init_state_number()
         self.accepting = frozenset(s for s in self.states if aut.state_is_accepting(s))
+        self.goal = universal_states(aut) if goal is None else frozenset(goal)
         self.edges: tuple[Edge, ...] = tuple(
             Edge(e.src, e.dst, spot.bdd_format_formula(d, e.cond), _cubes(e.cond, var_bit)) for e in aut.edges()
         )
@@ -326,6 +376,7 @@ class Automaton:
         self._bit = {p: 1 << i for i, p in enumerate(self.propositions)}
         self._delta: dict[int, int] = {}
         self._shift = len(self.propositions)
+        self._live: frozenset[int] | None = None
 
     # ---- construction ----
     @classmethod
@@ -359,7 +410,9 @@ class Automaton:
         """A copy without the edges that need one object in two labels at once (§7.2).
 
         An edge is kept iff some cube of its condition asks at most one label true per object
-        (negative literals can always be met). Unreachable states are then removed.
+        (negative literals can always be met). Unreachable states are then removed. Goal states
+        are the unpruned automaton's: a pruned edge reads only letters no placement can produce,
+        so it does not change which words are good prefixes of the physical problem.
         """
         groups = _object_groups(self.propositions)
         aut = spot.make_twa_graph(self.spot.get_dict())
@@ -372,8 +425,11 @@ class Automaton:
             edge = self.edges[self.spot.edge_number(e) - 1]
             if any(_one_label_each(p, groups) for p, _ in edge.cubes):
                 aut.new_edge(e.src, e.dst, e.cond, e.acc)
+        aut.set_state_names([str(q) for q in self.states])
         aut.purge_unreachable_states()
-        pruned = Automaton(self.formula, aut, pruned=True, full_size=(self.full_states, self.full_edges))
+        old = [int(name) for name in aut.get_state_names()]
+        goal = frozenset(q for q, o in enumerate(old) if o in self.goal)
+        pruned = Automaton(self.formula, aut, pruned=True, full_size=(self.full_states, self.full_edges), goal=goal)
         pruned.unpruned = self
         return pruned
 
@@ -422,14 +478,34 @@ class Automaton:
         head = f"{self.num_states} states, {self.num_edges} edges"
         if self.pruned:
             head += f" (pruned from {self.full_states} states, {self.full_edges} edges)"
-        lines = [head, f"initial {self.initial}; accepting {', '.join(map(str, sorted(self.accepting))) or 'none'}"]
+        goal = ", ".join(map(str, sorted(self.goal))) or "none"
+        lines = [head, f"initial {self.initial}; goal (good prefix done) {goal}"]
         lines += [f"  {e.src} -> {e.dst}: {e.label}" for e in self.edges]
         return "\n".join(lines)
+
+    def can_reach_goal(self, state: int | None) -> bool:
+        """Whether some word leads ``state`` into a goal state (False for None, the rejecting sink)."""
+        if state is None:
+            return False
+        live = self._live
+        if live is None:
+            live = set(self.goal)
+            changed = True
+            while changed:
+                changed = False
+                for e in self.edges:
+                    if e.dst in live and e.src not in live:
+                        live.add(e.src)
+                        changed = True
+            self._live = live = frozenset(live)
+        return state in live
 
     def to_json(self) -> dict:
         return {
             "states": self.num_states,
             "edges": self.num_edges,
+            "initial": self.initial,
+            "goal": sorted(self.goal),
         }
 
 

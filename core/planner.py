@@ -16,9 +16,9 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable, NamedTuple
 
-from core.abstraction import Abstraction, Motion, Node, PlacementError
+from core.abstraction import LOOSE, Abstraction, Motion, Node, PlacementError
 from core.ltl import GUARD_SECONDS, Automaton, TaskError, parse_task
-from core.product import SearchResult, search
+from core.product import SearchResult, search, start_state
 from core.scene import INTER, Scene, load_scene
 from core.steps import ExecutedAction, transfer_actions
 
@@ -58,6 +58,10 @@ class PlanNode(NamedTuple):
         }
 
 
+HAND = "hand"
+"""The source of a transfer that starts with the object already in the gripper (a replan)."""
+
+
 @dataclass(frozen=True)
 class Transfer:
     """Moving ``object`` from location ``src`` to ``dst`` (``dst`` None: the task was done while
@@ -68,6 +72,10 @@ class Transfer:
     dst: str | None
 
     def __str__(self) -> str:
+        if self.src == HAND:
+            if self.dst is None:
+                return f"keep the {self.object} in the gripper (the task holds while it is carried)"
+            return f"put the {self.object} from the gripper into {self.dst}"
         if self.dst is None:
             return f"pick up the {self.object} from {self.src} (the task holds while it is carried)"
         if self.dst == self.src:
@@ -91,7 +99,13 @@ _STAGE = {
 
 
 class Plan:
-    """A task plan: the product path, its transfers and the executed actions of Fig. 3.5."""
+    """A task plan: the product path, its transfers and the executed actions of Fig. 3.5.
+
+    ``action_nodes[k]`` is the index of the product node that the path has reached once action
+    ``k`` is done (the automaton state of the word so far is ``dfa_run[action_nodes[k]]``); the
+    executor follows the automaton along it. A plan from a state with an object in the gripper
+    starts with the rest of that object's transfer (hold, relaxed hold, place, post-place move).
+    """
 
     def __init__(self, objects: tuple[str, ...], path: list[tuple[Node, int]]):
         self.objects = objects
@@ -101,6 +115,7 @@ class Plan:
         self.dfa_run: list[int] = [z for _, z in path]
         self.transfers: list[Transfer] = []
         self.actions: list[ExecutedAction] = []
+        self.action_nodes: list[int] = []
         self._build()
 
     @property
@@ -120,35 +135,66 @@ class Plan:
     def _build(self) -> None:
         nodes = self.nodes
         i = 0
+        last = 0  # the node reached by the last action
+        if nodes and nodes[0].held is not None:  # a replan holding an object: finish its transfer
+            i = self._add_transfer(nodes[0].held, nodes[0].ee_location, -1, 0, first_stage=4)
+            last = i
         while i < len(nodes) - 1:
             a, b = nodes[i], nodes[i + 1]
             if a.action is Motion.GRASP and b.action is Motion.HOLD:
-                obj, src = b.held, a.ee_location
-                stage, target = 4, None
-                j = i + 1
-                while j + 1 < len(nodes) and nodes[j + 1].action in (Motion.HOLD, Motion.PLACE):
-                    j += 1
-                    n = nodes[j]
-                    if n.ee_location == INTER:
-                        stage = max(stage, 5)
-                    elif n.action is Motion.PLACE:
-                        stage, target = 7, n.ee_location
-                    elif n.ee_location != src:
-                        stage, target = 6, n.ee_location
-                if j + 1 < len(nodes) and nodes[j + 1].action is Motion.MOVE:
-                    j += 1
-                    stage = 8
-                index = len(self.transfers)
-                self.transfers.append(Transfer(obj, src, target if stage == 8 else None))
-                self.actions.extend(transfer_actions(obj, src, target or INTER, index)[:stage])
-                i = j
+                i = self._add_transfer(b.held, a.ee_location, last, i)
+                last = i
             else:
                 i += 1
+
+    def _add_transfer(self, obj: str, src: str, before: int, i: int, first_stage: int = 0) -> int:
+        """Append the transfer whose grasp is node ``i`` (or, with ``first_stage`` 4, whose object
+        is held at node ``i`` = 0); return the index of its last node. ``before`` is the node the
+        previous action reached."""
+        nodes = self.nodes
+        reached = {}  # stage (1-based, Fig. 3.5) -> node index
+        if first_stage == 0:
+            for k in range(before + 1, i):  # the approach: pre-move (to inter), move (to src)
+                n = nodes[k]
+                if n.action is Motion.MOVE:
+                    reached[1 if n.ee_location == INTER else 2] = k
+            reached[3], reached[4] = i, i + 1
+            j, stage = i + 1, 4
+        else:
+            reached[4] = i
+            j, stage = i, 4
+        target = None
+        while j + 1 < len(nodes) and nodes[j + 1].action in (Motion.HOLD, Motion.PLACE):
+            j += 1
+            n = nodes[j]
+            if n.ee_location == INTER:
+                stage = max(stage, 5)
+                reached[5] = j
+            elif n.action is Motion.PLACE:
+                stage, target = 7, n.ee_location
+                reached[7] = j
+            elif n.ee_location != src or first_stage:
+                stage, target = 6, n.ee_location
+                reached[6] = j
+        if j + 1 < len(nodes) and nodes[j + 1].action is Motion.MOVE:
+            j += 1
+            stage = 8
+            reached[8] = j
+        index = len(self.transfers)
+        self.transfers.append(Transfer(obj, src if not first_stage else "hand", target if stage == 8 else None))
+        node = max(before, 0)
+        for s, action in enumerate(transfer_actions(obj, src, target or INTER, index)[first_stage:stage], first_stage + 1):
+            node = max(node, reached.get(s, node))
+            self.actions.append(action)
+            self.action_nodes.append(node)
+        return j
 
     def summary(self) -> str:
         """One line per transfer: "move the meat from prep to heat"."""
         if not self.transfers:
-            return "nothing to do: the formula already holds in the initial placement"
+            if self.edges:
+                return f"nothing to move: the task is done after {self.edges} more step(s) with the objects where they are"
+            return "nothing to do: the task already holds in this state"
         return "\n".join(str(t) for t in self.transfers)
 
     def to_json(self) -> dict:
@@ -156,6 +202,7 @@ class Plan:
             "transfers": [t.to_json() for t in self.transfers],
             "nodes": [n.to_json() for n in self.nodes],
             "actions": [a.to_json() for a in self.actions],
+            "action_nodes": list(self.action_nodes),
         }
 
 
@@ -179,7 +226,7 @@ class PlanResult:
         return {
             "formula": self.formula,
             "satisfiable": self.satisfiable,
-            "dfa": {"states": self.automaton.num_states, "edges": self.automaton.num_edges},
+            "dfa": self.automaton.to_json(),
             "plan": None if self.plan is None else self.plan.to_json(),
             "stats": {"explored": self.stats["explored"], "seconds": self.stats["seconds"]},
         }
@@ -192,33 +239,55 @@ def plan_task(
     time_budget: float | None = 10.0,
     cancel=None,
     progress: Callable[[int], None] | None = None,
-    placement: dict[str, str] | None = None,
+    placement: dict[str, str | None] | None = None,
     heuristic: bool = True,
+    held: str | None = None,
+    gripper: str = INTER,
+    automaton_state: int | None = None,
+    automaton: Automaton | None = None,
 ) -> PlanResult:
     """Plan ``formula`` on ``scene`` (a Scene, or a scene name/path for :func:`load_scene`).
 
     ``prune`` drops automaton edges that need one object in two labels at once (§7.2);
     ``time_budget`` (seconds, None: none) bounds the search; ``cancel`` is a ``threading.Event``
-    that stops it when set; ``progress`` receives the explored count now and then; ``placement``
-    (``{object: location}``) replaces the scene's initial placement, e.g. to plan again from the
-    current state. Bad input raises :class:`TaskError` (``core.scene.SceneError`` for a scene).
+    that stops it when set; ``progress`` receives the explored count now and then.
+
+    Planning from an observed state (a replan): ``placement`` (``{object: location}``, a location
+    of the scene or :data:`~core.abstraction.LOOSE` for an object resting outside every region)
+    replaces the scene's initial placement; ``held`` is the object in the gripper (its placement
+    entry omitted or None) and ``gripper`` the end-effector's location (default ``inter``);
+    ``automaton_state`` is the state reached by the word observed so far (its last letter the
+    letter of this placement; default: the initial state after reading it). ``automaton`` reuses
+    an automaton already built for ``formula`` (with the same ``prune``), so a replan does not
+    translate again. Bad input raises :class:`TaskError` (``core.scene.SceneError`` for a scene).
     """
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
     t0 = time.perf_counter()
     guard = GUARD_SECONDS if time_budget is None else max(0.1, min(GUARD_SECONDS, time_budget))
-    f = parse_task(formula, scene, seconds=guard)
-    abstraction = Abstraction(scene)
+    if automaton is None:
+        f = parse_task(formula, scene, seconds=guard)
     try:
-        start = abstraction.placement(placement)
+        abstraction = Abstraction.for_state(scene, placement)
+        start = abstraction.initial_node(placement, held=held, gripper=gripper)
     except PlacementError as e:
-        raise TaskError(str(e), hint=f"locations: {', '.join(abstraction.locations)}") from None
-    automaton = Automaton.from_formula(f, prune=prune, seconds=guard)
+        raise TaskError(str(e), hint=f"locations: {', '.join(scene.location_names)}, or {LOOSE}") from None
+    if automaton is None:
+        automaton = Automaton.from_formula(f, prune=prune, seconds=guard)
+    if automaton_state is not None and automaton_state not in automaton.states:
+        raise TaskError(
+            f"automaton state {automaton_state} does not exist",
+            hint=f"states are 0..{automaton.num_states - 1}",
+        )
     budget = None if time_budget is None else max(0.0, time_budget - (time.perf_counter() - t0))
-    if not automaton.accepting:
+    if not automaton.goal:
         res = SearchResult("no_plan")
+    elif not automaton.can_reach_goal(start_state(automaton, abstraction, start, automaton_state)):
+        what = "the initial placement" if automaton_state is None else "the word so far"
+        res = SearchResult("no_plan", reason=f"{what} already violates the formula: no continuation can satisfy it")
     else:
-        res = search(abstraction, automaton, start, time_budget=budget, cancel=cancel, progress=progress, heuristic=heuristic)
+        res = search(abstraction, automaton, time_budget=budget, cancel=cancel, progress=progress,
+                     heuristic=heuristic, start=start, state=automaton_state)
     seconds = time.perf_counter() - t0
     result = PlanResult(
         formula=formula,
@@ -266,12 +335,12 @@ def _impossibility(pos: int, automaton: Automaton, abstraction: Abstraction) -> 
 def explain_no_plan(automaton: Automaton, abstraction: Abstraction, res: SearchResult) -> str:
     """A short reason for a task without a plan."""
     full = automaton.unpruned or automaton
-    if not full.accepting:
+    if not full.goal:
         return "the formula is unsatisfiable: no sequence of placements can make it true"
-    # Letters that enter an accepting state: if every one is physically impossible, say why.
+    # Letters that enter a goal state: if every one is physically impossible, say why.
     reasons = []
     for e in full.edges:
-        if e.dst in full.accepting and e.src not in full.accepting:
+        if e.dst in full.goal and e.src not in full.goal:
             for pos, _ in e.cubes:
                 why = _impossibility(pos, full, abstraction)
                 if why is None:

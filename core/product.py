@@ -1,10 +1,12 @@
-"""The product graph P = R x A (thesis §3.3.4) and its shortest accepting path (§3.3.5, §3.4).
+"""The product graph P = R x A (thesis §3.3.4) and its shortest path to a good prefix (§3.3.5, §3.4).
 
 A product node is ``(v, z)``; there is an edge ``(v, z) -> (v', z')`` iff ``(v, v')`` is an
 abstraction edge and ``z' = delta(z, L(v'))``. The word of a path ``v0 .. vn`` is
-``L(v0) L(v1) .. L(vn)`` (the initial node is labelled too, as in LTL semantics, so a formula that
-already holds in the initial placement has the empty plan). The goal is any node whose automaton
-state is accepting; Spot's automata of co-safe formulas are terminal, so accepting states are final.
+``L(v0) L(v1) .. L(vn)`` (the initial node is labelled too, as in LTL semantics). A path is a plan
+when its word is a *good prefix*: its automaton state is a goal state (:attr:`Automaton.goal`, the
+states whose language is universal; final). A formula whose one-letter word L(v0) is already a good
+prefix has the empty plan. A search may start from any observed state: a start node (possibly
+holding an object, at any gripper location) and the automaton state reached by the word so far.
 
 :func:`search` is the fast planner; :func:`exhaustive_search` the plain breadth-first search over
 the product built node by node with the six edge rules of :mod:`core.abstraction` (the reference
@@ -133,9 +135,12 @@ class Heuristic:
     label than it has locations are dropped. Every real macro edge maps onto a relaxed one of equal
     cost, so exact relaxed distances (backward Dijkstra over the relaxed nodes reachable from the
     start) form a consistent heuristic, and a start with no relaxed path proves there is no plan.
+    A replan holding an object at ``inter`` starts in a kind of its own (placing costs 3 from
+    there); a start with the end-effector at a location without object takes ``aux = n`` (grasps
+    cost 3 there instead of 4: still a lower bound).
     """
 
-    def __init__(self, enc: "_Encoding", x0: int, z0: int, limit: int = 200_000, watch: "_Watch | None" = None):
+    def __init__(self, enc: "_Encoding", start: tuple[int, int, int, int], limit: int = 200_000, watch: "_Watch | None" = None):
         self.enc = enc
         self.table: dict[int, int] | None = None
         self.k = len(enc.aut.propositions)
@@ -143,17 +148,18 @@ class Heuristic:
         self.nodes = 0
         self._t0 = time.perf_counter()
         self._watch = watch
-        self._build(x0, z0, limit)
+        self.start = self.key(*start)
+        self._build(self.start, limit)
 
     def key(self, ph: int, z: int, x: int, aux: int) -> int:
         """The relaxed node of a real decision point (phase ``ph``, see :meth:`_build`)."""
-        return ((((z << self.k) | x) * self.A) + aux) << 2 | ph
+        return ((((z << self.k) | x) * self.A) + aux) << 3 | ph
 
-    def _build(self, x0: int, z0: int, limit: int) -> None:
+    def _build(self, start: int, limit: int) -> None:
         enc, aut = self.enc, self.enc.aut
         n, k, A = enc.n, self.k, self.A
         step = aut.step
-        acc = aut.accepting
+        acc = aut.goal
         obj_bits = [sorted({b for b in enc.bits[i] if b}) for i in range(n)]
         obj_mask = [sum(bs) for bs in obj_bits]
         obj_targets = [(0, *bs) for bs in obj_bits]
@@ -176,7 +182,7 @@ class Heuristic:
         reads_memo: dict[int, tuple[int | None, int]] = {}
 
         def reads(z: int, x: int, hops: int) -> tuple[int | None, int]:
-            """Read x ``hops`` times from z: (state, reads) or (GOAL, reads) or (None, reads)."""
+            """Read x ``hops`` (1-3) times from z: (state, reads) or (GOAL, reads) or (None, reads)."""
             zz, c = z, 0
             for _ in range(hops):
                 zz = step(zz, x)
@@ -197,11 +203,12 @@ class Heuristic:
                 ok = fits[x2] = all((x2 & mk).bit_count() <= cap for mk, cap in caps)
             return ok
 
-        # Node kinds (low 2 bits): 0 empty gripper (aux: object placed last, n at the start),
-        # 1 just grasped (aux: held object and its former bit), 2 "grasp any object from a
-        # location" (aux 0), 3 "carry held object i elsewhere" (aux i). Kinds 2 and 3 are shared
-        # by all nodes with the same (z, x) and are entered at cost 0: fewer edges, same distances.
-        start = (((z0 << k) | x0) * A + n) << 2
+        # Node kinds (low 3 bits): 0 empty gripper (aux: object placed last, n: the end-effector
+        # is at no object), 1 just grasped (aux: held object and its former bit), 2 "grasp any
+        # object from a location" (aux 0), 3 "carry held object i elsewhere" (aux i), 4 "holding
+        # object i at inter" (aux i: a replan that starts with an object in the gripper at inter).
+        # Kinds 2 and 3 are shared by all nodes with the same (z, x) and are entered at cost 0:
+        # fewer edges, same distances.
         stack = [start]
         pred: dict[int, list] = {GOAL: [], start: []}
         xmask = (1 << k) - 1
@@ -216,23 +223,23 @@ class Heuristic:
                 if watch is not None:
                     watch.check(0)
             u = stack.pop()
-            ph = u & 3
-            aux = (u >> 2) % A
-            zx = (u >> 2) // A
+            ph = u & 7
+            aux = (u >> 3) % A
+            zx = (u >> 3) // A
             z, x = zx >> k, zx & xmask
             out = []
-            if ph < 2:
+            if ph < 2 or ph == 4:
                 z1 = delta.get(zx, MISS)
                 if z1 == MISS:
                     z1 = step(z, x)
                 if z1 is not None and z1 != z:
-                    out.append(GOAL if z1 in acc else ((((z1 << k) | x) * A + aux) << 2) | ph)
+                    out.append(GOAL if z1 in acc else ((((z1 << k) | x) * A + aux) << 3) | ph)
                     out.append(1)
             if ph == 0 or ph == 2:
                 if ph == 0:
                     if aux < n:
                         grasps = ((aux, 1),)
-                        out.append((zx * A) << 2 | 2)
+                        out.append((zx * A) << 3 | 2)
                         out.append(0)
                     else:
                         grasps = tuple((i, 2) for i in range(n))
@@ -253,17 +260,20 @@ class Heuristic:
                         z2 = step(zz, x2)
                     if z2 is None:
                         continue
-                    out.append(GOAL if z2 in acc else ((((z2 << k) | x2) * A + i * k1 + (x & obj_mask[i]).bit_length()) << 2) | 1)
+                    out.append(GOAL if z2 in acc else ((((z2 << k) | x2) * A + i * k1 + (x & obj_mask[i]).bit_length()) << 3) | 1)
                     out.append(c + 1)
             else:
                 if ph == 1:
                     i, bidx = divmod(aux, k1)
                     hops, targets = 1, ((1 << (bidx - 1)) if bidx else 0,)
-                    out.append(((zx * A + i) << 2) | 3)
+                    out.append(((zx * A + i) << 3) | 3)
                     out.append(0)
-                else:
+                elif ph == 3:
                     i = aux
                     hops, targets = 3, obj_targets[i]
+                else:
+                    i = aux
+                    hops, targets = 2, obj_targets[i]
                 r = reads_memo.get((zx << 2) | hops)
                 zz, c = r if r is not None else reads(z, x, hops)
                 if zz == GOAL:
@@ -279,7 +289,7 @@ class Heuristic:
                             z2 = step(zz, x2)
                         if z2 is None:
                             continue
-                        out.append(GOAL if z2 in acc else (((z2 << k) | x2) * A + i) << 2)
+                        out.append(GOAL if z2 in acc else (((z2 << k) | x2) * A + i) << 3)
                         out.append(c + 1)
             for j in range(0, len(out), 2):
                 v = out[j]
@@ -317,6 +327,16 @@ class Heuristic:
 # ---- fast search ----------------------------------------------------------------------------------
 
 
+def start_state(automaton: Automaton, abstraction: Abstraction, start: Node, state: int | None = None) -> int | None:
+    """The automaton state a search starts in: ``state`` (reached by an observed word that ends
+    with the start's letter), or the initial state after reading L(v0)."""
+    if state is not None:
+        if state not in automaton.states:
+            raise ValueError(f"automaton state {state} does not exist (states 0..{automaton.num_states - 1})")
+        return state
+    return automaton.step(automaton.initial, automaton.letter(abstraction.true_propositions(start, automaton.propositions)))
+
+
 def search(
     abstraction: Abstraction,
     automaton: Automaton,
@@ -325,11 +345,17 @@ def search(
     cancel=None,
     progress: ProgressFn | None = None,
     heuristic: bool = True,
+    start: Node | None = None,
+    state: int | None = None,
 ) -> SearchResult:
-    """Shortest accepting path in the product from ``(v0, delta(z0, L(v0)))`` (see module doc).
+    """Shortest path to a goal state in the product from ``(v0, z0)`` (see module doc).
 
-    ``explored`` counts expanded decision points. ``cancel`` is a ``threading.Event``; ``progress``
-    is called with the explored count every CHECK_EVERY expansions and at the end.
+    ``v0`` is ``start`` (a MOVE node, or a HOLD node with an object in the gripper, at any
+    location), else the empty gripper at ``inter`` over ``placement`` (default: the scene's).
+    ``z0`` is ``state`` (the automaton state reached by the word so far, which ends with L(v0)),
+    else ``delta(initial, L(v0))``. ``explored`` counts expanded decision points. ``cancel`` is a
+    ``threading.Event``; ``progress`` is called with the explored count every CHECK_EVERY
+    expansions and at the end.
     """
     watch = _Watch(time_budget, cancel, progress)
     enc = _Encoding(abstraction, automaton)
@@ -337,28 +363,43 @@ def search(
     B = m + 1
     nz = max(1, automaton.num_states)
     step = automaton.step
-    accepting = automaton.accepting
+    goals = automaton.goal
     bits = enc.bits
-    pl0 = tuple(enc.loc_index[loc] for loc in (placement or abstraction.placement()))
+    if start is None:
+        start = Node(Motion.MOVE, INTER, None, tuple(placement or abstraction.placement()))
+    if start.action not in (Motion.MOVE, Motion.HOLD) or (start.action is Motion.HOLD) != (start.held is not None):
+        raise ValueError(f"a search starts from an empty MOVE node or a HOLD node with an object, not {start}")
+    pl0 = tuple(enc.loc_index[loc] for loc in start.placement)
+    e0 = enc.loc_index[start.ee]
+    ph0 = 0 if start.held is None else 1
     x0 = enc.letter(pl0)
-    z0 = step(automaton.initial, x0)
-    start_node = enc.node(Motion.MOVE, inter, None, pl0)
+    z0 = start_state(automaton, abstraction, start, state)
+    start_node = start
     if z0 is None:
-        return SearchResult("no_plan", explored=0, reason="the initial placement already violates the formula")
-    if z0 in accepting:
+        what = "the initial placement" if state is None else "the word so far"
+        return SearchResult("no_plan", explored=0, reason=f"{what} already violates the formula")
+    if z0 in goals:
         return SearchResult("plan", path=[(start_node, z0)], explored=0)
+    if ph0 == 0:
+        aux0 = pl0.index(e0) if e0 in pl0 else n
+        hkey0 = (0, z0, x0, aux0)
+    else:
+        i0 = abstraction.objects.index(start.held)
+        aux0 = i0 * (len(automaton.propositions) + 1) + bits[i0][e0].bit_length()
+        hkey0 = (4, z0, x0, i0) if e0 == inter else (1, z0, x0, aux0)
 
     try:
-        heur = Heuristic(enc, x0, z0, watch=watch) if heuristic else None
+        heur = Heuristic(enc, hkey0, watch=watch) if heuristic else None
     except _Stop as stop:
         return SearchResult(stop.status, explored=0)
     htab = heur.table if heur is not None else None
     K = len(automaton.propositions)
     HA = heur.A if heur is not None else 1
     INF = 1 << 30
-    if htab is not None and heur.key(0, z0, x0, n) not in htab:
+    if htab is not None and heur.start not in htab:
         watch.done(0)
         return SearchResult("no_plan", explored=0, extra={"relaxation": True})
+    placeable = [j for j, loc in enumerate(abstraction.locations) if loc in abstraction.placeable]
 
     powB = [B**i for i in range(n)]
     code0 = sum(j * powB[i] for i, j in enumerate(pl0))
@@ -377,7 +418,11 @@ def search(
         if old is not None and (old < 0 or old <= g):
             return
         if htab is not None:
-            hv = htab.get(((((z << K) | x) * HA) + aux) << 2 | ph, INF)
+            if ph == 1 and e == inter:  # holding at inter: only a replan's start and its waits
+                hk = ((((z << K) | x) * HA) + pl.index(inter)) << 3 | 4
+            else:
+                hk = ((((z << K) | x) * HA) + aux) << 3 | ph
+            hv = htab.get(hk, INF)
             if hv >= INF:
                 return
         else:
@@ -386,7 +431,7 @@ def search(
         info[k] = (ph, pl, code, e, z, x, aux, parent, edge)
         push(g + hv, (g, k))
 
-    relax(0, pl0, code0, inter, z0, x0, n, 0, None, None)
+    relax(ph0, pl0, code0, e0, z0, x0, aux0, 0, None, None)
     explored = 0
     goal = None
     f = 0
@@ -410,7 +455,7 @@ def search(
             # wait: read the current letter once more (a location self-loop), if that changes z
             z1 = step(z, x)
             if z1 is not None and z1 != z:
-                if z1 in accepting:
+                if z1 in goals:
                     push(g + 1, (-1, (k, ("wait",))))
                 else:
                     relax(ph, pl, code, e, z1, x, aux, g + 1, k, ("wait",))
@@ -423,19 +468,19 @@ def search(
                     for _ in range(hops):
                         zz = step(zz, x)
                         c += 1
-                        if zz is None or zz in accepting:
+                        if zz is None or zz in goals:
                             break
                     if zz is None:
                         continue
                     edge = ("grasp", i)
-                    if zz in accepting:
+                    if zz in goals:
                         push(c, (-1, (k, edge)))
                         continue
                     x2 = x & ~bits[i][s]
                     zz = step(zz, x2)
                     if zz is None:
                         continue
-                    if zz in accepting:
+                    if zz in goals:
                         push(c + 1, (-1, (k, edge)))
                         continue
                     aux2 = i * (K + 1) + bits[i][s].bit_length()
@@ -443,27 +488,27 @@ def search(
             else:
                 # object i just grasped at e: carry it to a free location d, PLACE, MOVE (empty) at d
                 i = pl.index(inter)
-                for d in range(m):
+                for d in placeable:
                     if d in pl:
                         continue
-                    hops = 1 if d == e else 3
+                    hops = 1 if d == e else (2 if e == inter else 3)
                     zz, c = z, g
                     for _ in range(hops):
                         zz = step(zz, x)
                         c += 1
-                        if zz is None or zz in accepting:
+                        if zz is None or zz in goals:
                             break
                     if zz is None:
                         continue
                     edge = ("place", d)
-                    if zz in accepting:
+                    if zz in goals:
                         push(c, (-1, (k, edge)))
                         continue
                     x2 = x | bits[i][d]
                     zz = step(zz, x2)
                     if zz is None:
                         continue
-                    if zz in accepting:
+                    if zz in goals:
                         push(c + 1, (-1, (k, edge)))
                         continue
                     relax(0, pl[:i] + (d,) + pl[i + 1 :], code + (d - inter) * powB[i], d, zz, x2, i, c + 1, k, edge)
@@ -472,10 +517,10 @@ def search(
     watch.done(explored)
     if goal is None:
         return SearchResult("no_plan", explored=explored)
-    return SearchResult("plan", path=_reconstruct(enc, info, goal, start_node), explored=explored)
+    return SearchResult("plan", path=_reconstruct(enc, info, goal, start_node, z0), explored=explored)
 
 
-def _reconstruct(enc: _Encoding, info: dict, goal: tuple, start: Node) -> list[tuple[Node, int]]:
+def _reconstruct(enc: _Encoding, info: dict, goal: tuple, start: Node, z_start: int) -> list[tuple[Node, int]]:
     """Expand the macro edges back into abstraction nodes and replay the automaton on them."""
     parent, last = goal
     chain = [last]
@@ -508,26 +553,35 @@ def _reconstruct(enc: _Encoding, info: dict, goal: tuple, start: Node) -> list[t
             d = edge[1]
             i = pl.index(inter)
             if d != e:
-                nodes.append(enc.node(Motion.HOLD, inter, i, pl))
+                if e != inter:
+                    nodes.append(enc.node(Motion.HOLD, inter, i, pl))
                 nodes.append(enc.node(Motion.HOLD, d, i, pl))
             nodes.append(enc.node(Motion.PLACE, d, i, pl))
             pl = pl[:i] + (d,) + pl[i + 1 :]
             nodes.append(enc.node(Motion.MOVE, d, None, pl))
             e = d
-    return label_path(enc.abs, enc.aut, nodes, stop_at_accepting=True)
+    return label_path(enc.abs, enc.aut, nodes, stop_at_goal=True, state=z_start)
 
 
 def label_path(
-    abstraction: Abstraction, automaton: Automaton, nodes: list[Node], stop_at_accepting: bool = False
+    abstraction: Abstraction,
+    automaton: Automaton,
+    nodes: list[Node],
+    stop_at_goal: bool = False,
+    state: int | None = None,
 ) -> list[tuple[Node, int | None]]:
-    """Pair each node with the automaton state after reading L(v0) .. L(v) (None: no transition)."""
+    """Pair each node with the automaton state after reading L(v0) .. L(v) (None: no transition).
+    With ``state``, the first node is paired with it (a replan's start, its letter already read)."""
     out = []
     z: int | None = automaton.initial
     props = automaton.propositions
-    for v in nodes:
-        z = None if z is None else automaton.step(z, automaton.letter(abstraction.true_propositions(v, props)))
+    for i, v in enumerate(nodes):
+        if i == 0 and state is not None:
+            z = state
+        else:
+            z = None if z is None else automaton.step(z, automaton.letter(abstraction.true_propositions(v, props)))
         out.append((v, z))
-        if stop_at_accepting and z in automaton.accepting:
+        if stop_at_goal and z in automaton.goal:
             break
     return out
 
@@ -542,9 +596,12 @@ def exhaustive_search(
     time_budget: float | None = None,
     cancel=None,
     progress: ProgressFn | None = None,
+    start: Node | None = None,
+    state: int | None = None,
 ) -> SearchResult:
     """Plain breadth-first search of the full product, built node by node with the six edge rules
-    (:meth:`Abstraction.successors`) and the labelling of :meth:`Abstraction.true_propositions`.
+    (:meth:`Abstraction.successors`) and the labelling of :meth:`Abstraction.true_propositions`,
+    from the same starts as :func:`search` (``start``, ``state``).
 
     Slow (one Python tuple per product node) but obviously right: the reference for optimality.
     """
@@ -558,15 +615,15 @@ def exhaustive_search(
             x = letter_cache[v.placement] = automaton.letter(abstraction.true_propositions(v, props))
         return x
 
-    v0 = Node(Motion.MOVE, INTER, None, tuple(placement or abstraction.placement()))
-    z0 = automaton.step(automaton.initial, letter(v0))
+    v0 = start or Node(Motion.MOVE, INTER, None, tuple(placement or abstraction.placement()))
+    z0 = start_state(automaton, abstraction, v0, state)
     if z0 is None:
         return SearchResult("no_plan", explored=0)
     start = (v0, z0)
     parent: dict[tuple[Node, int], tuple[Node, int] | None] = {start: None}
     queue = deque([start])
     explored = 0
-    goal = start if z0 in automaton.accepting else None
+    goal = start if z0 in automaton.goal else None
     try:
         while queue and goal is None:
             u = queue.popleft()
@@ -582,7 +639,7 @@ def exhaustive_search(
                 if p in parent:
                     continue
                 parent[p] = u
-                if z2 in automaton.accepting:
+                if z2 in automaton.goal:
                     goal = p
                     break
                 queue.append(p)

@@ -41,7 +41,7 @@ COLOURS = {
 
 @dataclass(frozen=True)
 class AutomatonGraph:
-    """What the drawing needs of an automaton: states, initial and accepting states, labelled edges.
+    """What the drawing needs of an automaton: states, initial and goal states, labelled edges.
 
     Parallel edges between the same two states are merged, their labels joined with ``|``.
     """
@@ -63,7 +63,7 @@ def graph_from_automaton(automaton) -> AutomatonGraph:
     """An :class:`AutomatonGraph` from a ``core.ltl.Automaton`` (pruned or not, §7.2)."""
     edges = tuple((int(e.src), int(e.dst), str(e.label)) for e in automaton.edges)
     return AutomatonGraph(
-        tuple(int(s) for s in automaton.states), int(automaton.initial), frozenset(int(s) for s in automaton.accepting), edges
+        tuple(int(s) for s in automaton.states), int(automaton.initial), frozenset(int(s) for s in automaton.goal), edges
     )
 
 
@@ -224,7 +224,7 @@ def automaton_svg(
 ) -> str:
     """Inline SVG of ``graph``; ``current`` is filled, the edges along ``run`` are drawn in blue.
 
-    Initial state: an incoming arrow; accepting states: a double circle (thesis Fig. 3.4 style).
+    Initial state: an incoming arrow; goal states (a good prefix ends there): a double circle (thesis Fig. 3.4 style).
     Every edge has a ``<title>`` with its full label (hover tooltip).
     """
     pos = layered_layout(graph)

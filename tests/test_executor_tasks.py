@@ -80,7 +80,7 @@ def test_the_observed_placements_satisfy_the_formula(run):
     word = [[f"{o}.{scene.label_of(loc)}" for o, loc in placement.items() if loc not in (None, INTER)] for placement in run.observed]
     states = aut.run(word)
     assert None not in states
-    assert set(states) & aut.accepting, f"automaton run {states} never accepts; word {word}"
+    assert set(states) & aut.goal, f"automaton run {states} never accepts; word {word}"
     assert all(loc is not None for placement in run.observed for loc in placement.values()), "an object left every region"
 
 

@@ -36,8 +36,8 @@ def test_plan_json_object(capsys):
     assert code == 0
     j = json.loads(out)
     assert set(j) == {"formula", "satisfiable", "dfa", "plan", "stats"}
-    assert j["satisfiable"] is True and j["dfa"] == {"states": 28, "edges": 128}
-    assert set(j["plan"]) == {"transfers", "nodes", "actions"} and len(j["plan"]["nodes"]) == 58
+    assert j["satisfiable"] is True and j["dfa"] == {"states": 28, "edges": 128, "initial": 1, "goal": [0]}
+    assert set(j["plan"]) == {"transfers", "nodes", "actions", "action_nodes"} and len(j["plan"]["nodes"]) == 58
     assert all(set(t) == {"object", "from", "to"} for t in j["plan"]["transfers"])
     assert set(j["stats"]) == {"explored", "seconds"} and j["stats"]["seconds"] > 0
 

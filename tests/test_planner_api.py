@@ -44,8 +44,8 @@ def test_to_json_is_exactly_the_cli_object(scene):
     j = plan_task(scene, THESIS_TASKS[1], prune=True).to_json()
     assert set(j) == {"formula", "satisfiable", "dfa", "plan", "stats"}
     assert j["formula"] == THESIS_TASKS[1] and j["satisfiable"] is True
-    assert j["dfa"] == {"states": 3, "edges": 5}
-    assert set(j["plan"]) == {"transfers", "nodes", "actions"}
+    assert j["dfa"] == {"states": 3, "edges": 5, "initial": 1, "goal": [0]}
+    assert set(j["plan"]) == {"transfers", "nodes", "actions", "action_nodes"}
     assert j["plan"]["transfers"][0] == {"object": "book", "from": "pers1", "to": "book"}
     assert set(j["plan"]["actions"][0]) >= {"kind", "object", "location"}
     assert set(j["stats"]) == {"explored", "seconds"}

@@ -4,18 +4,16 @@ import random
 from pathlib import Path
 
 import pytest
-import spot
-from spot import buddy
-
 from core.abstraction import Abstraction, Motion, Node
 from core.ltl import Automaton, TaskError, parse_task
 from core.planner import THESIS_TASKS, plan_task
 from core.product import exhaustive_search, search
 from core.scene import INTER, load_scene
+from oracles import is_good_prefix
 
 SCENES = Path(__file__).parent / "scenes"
 OPTIMAL_EDGES = {1: 29, 2: 29, 3: 55, 4: 57}
-"""Shortest accepting paths, in product edges, found by the exhaustive BFS."""
+"""Shortest plans (good prefixes), in product edges, found by the exhaustive BFS."""
 
 
 @pytest.fixture(scope="module")
@@ -32,22 +30,8 @@ def kitchen():
 
 
 def spot_accepts(formula: str, letters: list[set[str]]) -> bool:
-    """Replay a word through Spot's own automaton with BDDs (not core.ltl's letter code)."""
-    aut = spot.translate(formula, "BA", "deterministic", "sbacc")
-    d = aut.get_dict()
-    var = {str(p): d.varnum(p) for p in aut.ap()}
-    z = aut.get_init_state_number()
-    for x in letters:
-        cube = buddy.bddtrue
-        for p, v in var.items():
-            cube &= buddy.bdd_ithvar(v) if p in x else buddy.bdd_nithvar(v)
-        nxt = [e.dst for e in aut.out(z) if (e.cond & cube) != buddy.bddfalse]
-        if not nxt:
-            return False
-        z = nxt[0]
-        if aut.state_is_accepting(z):
-            return True
-    return False
+    """Whether the word is a good prefix, by Spot's validity check (see tests/oracles.py)."""
+    return is_good_prefix(formula, letters)
 
 
 def letters_of(scene, plan) -> list[set[str]]:
@@ -154,7 +138,7 @@ def test_plans_replay_through_spot_and_are_physically_valid(assistive, task, pru
     # ... and only at the last node: the plan stops as soon as the task is done
     assert not spot_accepts(THESIS_TASKS[task], letters_of(assistive, plan)[:-1])
     assert_physically_valid(assistive, plan)
-    assert plan.dfa_run[-1] in res.automaton.accepting
+    assert plan.dfa_run[-1] in res.automaton.goal
     assert res.automaton.run([res.automaton.letter(x) for x in letters_of(assistive, plan)]) == plan.dfa_run
 
 

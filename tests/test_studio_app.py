@@ -71,8 +71,8 @@ def test_plan_task_1_shows_plan_automaton_and_stats(studio):
     assert studio.ui.task_error.content == ""
     a = studio.outcome.result.automaton
     states = [dfa_state_after(studio.plan, k) for k in range(len(studio.plan.transfers) + 1)]
-    assert states[0] == studio.plan.dfa_run[0] and states[-1] in a.accepting
-    assert all(s not in a.accepting for s in states[:-1])  # the shortest plan is accepted only at its end
+    assert states[0] == studio.plan.dfa_run[0] and states[-1] in a.goal
+    assert all(s not in a.goal for s in states[:-1])  # the shortest plan is accepted only at its end
     # the pruned view draws the other automaton, without the run
     studio.ui.show_pruned.value = True
     studio._draw_automaton()
