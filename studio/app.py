@@ -25,7 +25,7 @@ import viser
 from core.ltl import Automaton
 from core.robot import Jaco
 from core.scene import INTER, REGION_SHAPES, Scene
-from studio import fragments
+from studio import downloads, fragments
 from studio.automaton_view import automaton_svg, graph_from_automaton
 from studio.execution import LiveRun, Snapshot, StepReport
 from studio.panels import CUSTOM_HINT, SPEEDS, build_panels
@@ -45,6 +45,7 @@ FPS = float(os.environ.get("STUDIO_FPS", "40"))
 """Stream loop rate (frames per second pushed to the browsers); ``STUDIO_FPS`` overrides."""
 PLOT_HZ = 8.0
 MAX_FORMULA_CHARS = 2000
+STOPPED_BY_PLAN = "stopped: a new plan was made"
 
 
 def placement_of(scene: Scene, positions: dict[str, np.ndarray], centres: dict[str, np.ndarray]) -> dict[str, str | None]:
@@ -113,6 +114,11 @@ class Studio:
         self.plan_placement: dict | None = None
         self.plan_count = 0
         self.automata: dict[bool, Automaton] = {}
+        self._svg: str | None = None
+        """The automaton drawing last shown (Download automaton SVG)."""
+        self._last_trace = None
+        self._stopped_by_plan = False
+        """The trace of the last run, kept when a Reset or a new plan closes it."""
         self._lock = threading.RLock()
         self._stop = threading.Event()
         self.frames_sent = 0
@@ -176,6 +182,8 @@ class Studio:
         for name, button in [("plan", ui.plan), ("replan", ui.replan), ("cancel", ui.cancel), ("run", ui.run),
                              ("pause", ui.pause), ("step", ui.step), ("reset", ui.reset)]:
             button.on_click(lambda _, name=name: self.commands[name]())
+        for kind, button in ui.downloads.items():
+            button.on_click(g(lambda event, kind=kind: self.send_download(kind, event.client)))
         ui.preset.on_update(g(lambda _: self.choose_preset(ui.preset.value)))
         ui.speed.on_update(g(lambda _: self.set_speed(ui.speed.value)))
         ui.regions.on_update(g(lambda _: self.set_region_shape(ui.regions.value)))
@@ -202,6 +210,30 @@ class Studio:
         """PBR materials and the ground grid, or (default) toon materials without the grid."""
         set_detailed_look(self.handles, detailed)
         self.robot_view.set_material(self._material())
+
+    def download(self, kind: str) -> downloads.Download:
+        """The file of one Download button (``plan``, ``hoa``, ``svg``, ``trace``, ``report``)."""
+        stem = downloads.safe_stem(self.scene.name)
+        result = self.outcome.result if self.outcome is not None else None
+        trace = getattr(self.live.runner, "trace", None) if self.live is not None else self._last_trace
+        makers = {
+            "plan": lambda: downloads.plan_download(result, stem),
+            "hoa": lambda: downloads.hoa_download(result.automaton if result is not None else None, stem),
+            "svg": lambda: downloads.svg_download(self._svg, stem),
+            "trace": lambda: downloads.trace_download(trace, stem),
+            "report": lambda: downloads.report_download(trace, stem),
+        }
+        if kind not in makers:
+            raise Refused(f"unknown download {kind!r}; one of {', '.join(makers)}")
+        try:
+            return makers[kind]()
+        except downloads.NothingToDownload as e:
+            raise Refused(str(e)) from None
+
+    def send_download(self, kind: str, client) -> None:
+        """Send one download to the tab that asked for it."""
+        d = self.download(kind)
+        (client or self.server).send_file_download(d.filename, d.content)
 
     def choose_preset(self, title: str) -> None:
         preset = preset_by_title(self.scene, title)
@@ -237,9 +269,14 @@ class Studio:
             taken[loc] = o
         if placement == self.scene.initial_placement:
             placement = None
+        watched = self.live is not None and self.machine.phase in (Phase.RUNNING, Phase.STEPPING, Phase.PAUSED)
         self.machine.fire(Event.PLAN)
         if self.live is not None and self.live.moving:
             self.live.pause()
+        self._stopped_by_plan = watched
+        if watched:  # every tab shares this world: say so in every tab, not only in the one that planned
+            self._say_run("planning", STOPPED_BY_PLAN)
+            self._notify_all(f"{STOPPED_BY_PLAN[0].upper()}{STOPPED_BY_PLAN[1:]} (the run was replaced)")
         self.ui.task_error.content = ""
         self.ui.planning_text.content = "Planning…"
         self.ui.progress.visible = True
@@ -283,7 +320,12 @@ class Studio:
         self.plan = None
         self.ui.plan_view.content = ""
         self._close_live()
-        self._say_run("idle", "choose a task and press Plan")
+        self.stage.clear_trail()
+        if self._stopped_by_plan:
+            self._say_run("idle", STOPPED_BY_PLAN, "the new task has no plan: choose a task and press Plan")
+        else:
+            self._say_run("idle", "choose a task and press Plan")
+        self._stopped_by_plan = False
 
     def _show_result(self, out: PlanningOutcome) -> None:
         r = out.result
@@ -317,15 +359,24 @@ class Studio:
         self.machine.fire(Event.PLANNED)
         self._set_buttons()
         self._restore_start_positions()
+        self.stage.clear_trail()  # the previous run's trail is not this plan's
+        self.plots.clear()
         self._render_plan(None, 0)
         self._draw_automaton()
-        self._say_run("ready", f"plan of {len(self.plan.actions)} actions: press Run or Step")
+        n = len(self.plan.actions)
+        ready = f"plan of {n} action{'s' if n != 1 else ''}: press Run or Step"
+        if self._stopped_by_plan:
+            self._say_run("ready", STOPPED_BY_PLAN, ready)
+        else:
+            self._say_run("ready", ready)
+        self._stopped_by_plan = False
 
     def _render_plan(self, current: int | None, done_upto: int) -> None:
         if self.plan is None:
             return
         self.ui.plan_view.content = fragments.plan_view(
-            self.plan.summary(), list(self.plan.actions), current, done_upto, self._stats_text, self.plan_count
+            self.plan.summary(), list(self.plan.actions), current, done_upto, self._stats_text, self.plan_count,
+            transfers=len(self.plan.transfers),
         )
 
     def _draw_automaton(self) -> None:
@@ -342,6 +393,7 @@ class Studio:
         if a is not planned:
             title += " (not the one planned on)"
         svg = automaton_svg(graph_from_automaton(a), current=current, run=run, title=title)
+        self._svg = svg
         self.ui.automaton.content = f'<div data-studio="automaton">{svg}</div>'
 
     def _current_dfa_state(self) -> int | None:
@@ -373,6 +425,9 @@ class Studio:
                                              placement=self.plan_placement)
             except ExecutionUnavailable as e:
                 raise Refused(f"cannot execute: {e}") from None
+            trace = getattr(runner, "trace", None)
+            if trace is not None and self.outcome is not None:
+                trace.meta["formula"] = self.outcome.formula
             self.live = LiveRun(runner, self._run_report, speed=self.speed)
             self.stage.clear_trail()
             self.plots.clear()
@@ -488,6 +543,7 @@ class Studio:
         if self.live is not None:
             live, self.live = self.live, None
             live.close()
+            self._last_trace = getattr(live.runner, "trace", None)
 
     def _restore_start_positions(self) -> None:
         self.object_positions = {k: v.copy() for k, v in self.start_positions.items()}
@@ -544,14 +600,17 @@ class Studio:
         self.stage.redraw_trunk()
 
     # ---- the page ---------------------------------------------------------------------------------
+    def _notify_all(self, text: str, colour: str = "yellow") -> None:
+        try:
+            self.server.add_notification("Studio", text, auto_close_seconds=6.0, color=colour)
+        except Exception:  # pragma: no cover - notifications are a nicety
+            pass
+
     def _say_run(self, kind: str, text: str, detail: str = "") -> None:
         phase = kind if kind in fragments.PHASE_COLOURS else self.machine.phase.value
         if kind in ("warn", "error"):
             self.ui.run_status.content = fragments.run_status(self.machine.phase.value, text, detail)
-            try:
-                self.server.add_notification("Studio", text, auto_close_seconds=6.0, color="yellow" if kind == "warn" else "red")
-            except Exception:  # pragma: no cover - notifications are a nicety
-                pass
+            self._notify_all(text, "yellow" if kind == "warn" else "red")
             return
         self.ui.run_status.content = fragments.run_status(phase, text, detail)
 

@@ -63,13 +63,20 @@ def propositions(props_by_object: dict[str, list[str]]) -> str:
 
 
 def plan_view(summary: str, actions: list[ExecutedAction], current: int | None, done_upto: int, stats: str,
-              plan_id: int = 0) -> str:
-    """The plan: the transfers in words, then the action list with the current action highlighted."""
-    lines = [f"<li>{html.escape(s)}</li>" for s in summary.splitlines() if s.strip()]
+              plan_id: int = 0, transfers: int | None = None) -> str:
+    """The plan: the transfers in words, then the action list with the current action highlighted.
+
+    ``transfers`` is the plan's transfer count (default: one per summary line); with none, the
+    summary is a sentence ("nothing to do: ..."), not a numbered transfer.
+    """
+    lines = [s for s in summary.splitlines() if s.strip()]
+    n = len(lines) if transfers is None else transfers
+    body = (f'<ol data-studio="transfers" style="margin:3px 0 4px 18px;padding:0">{"".join(f"<li>{html.escape(s)}</li>" for s in lines)}</ol>'
+            if n else f'<div data-studio="transfers" style="margin:3px 0 4px 0">{html.escape(" ".join(lines))}</div>')
     out = [
         f'<div data-studio="plan" data-plan-id="{plan_id}" style="{BOX};background:#f6f8fa;border:1px solid #e1e4e8">',
-        f'<div><b>Plan</b> ({len(lines)} transfer{"s" if len(lines) != 1 else ""}, {len(actions)} actions)</div>',
-        f'<ol data-studio="transfers" style="margin:3px 0 4px 18px;padding:0">{"".join(lines)}</ol>',
+        f'<div><b>Plan</b> ({n} transfer{"s" if n != 1 else ""}, {len(actions)} action{"s" if len(actions) != 1 else ""})</div>',
+        body,
         f'<div style="color:#555">{html.escape(stats)}</div>',
         '<div data-studio="actions" style="max-height:220px;overflow-y:auto;margin-top:4px;border-top:1px solid #e1e4e8">',
     ]

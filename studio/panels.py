@@ -27,6 +27,14 @@ PRIMITIVES = {
 }
 """Constraint primitive toggles (Table 6.2), keyed by the family name the view uses."""
 
+DOWNLOADS = {
+    "plan": ("Plan (JSON)", "the python -m core.plan --json object"),
+    "hoa": ("Automaton (HOA)", "Spot's HOA text of the automaton planned on"),
+    "svg": ("Automaton (SVG)", "the drawing of the Automaton panel"),
+    "trace": ("Run trace (JSONL)", "every 5 ms control step of the run so far (core.trace)"),
+    "report": ("Run report (PNG figures)", "the figures of python -m core.report, in a zip"),
+}
+
 
 @dataclass
 class Panels:
@@ -49,6 +57,8 @@ class Panels:
     speed: viser.GuiDropdownHandle
     run_status: viser.GuiHtmlHandle
     replan: viser.GuiButtonHandle
+    downloads: dict[str, viser.GuiButtonHandle]
+    """Download buttons by kind (plan, hoa, svg, trace, report): :mod:`studio.downloads`."""
     # view tab
     regions: viser.GuiDropdownHandle
     show_trunk: viser.GuiCheckboxHandle
@@ -101,6 +111,9 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
         )
         run_status = gui.add_html(fragments.run_status("idle", "choose a task and press Plan"))
         replan = gui.add_button("Plan again from the current state", icon=viser.Icon.ROUTE)
+        with gui.add_folder("Downloads", expand_by_default=True):
+            downloads = {kind: gui.add_button(label, icon=viser.Icon.DOWNLOAD, hint=hint)
+                         for kind, (label, hint) in DOWNLOADS.items()}
 
     with tabs.add_tab("View", viser.Icon.EYE):
         regions = gui.add_dropdown("Regions", ["square", "circle"], initial_value=scene.region_shape)
@@ -124,7 +137,7 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
 
     return Panels(
         preset, sentence, formula, task_error, prune, plan, cancel, progress, planning_text, plan_view,
-        run, pause, step, reset, speed_dd, run_status, replan,
+        run, pause, step, reset, speed_dd, run_status, replan, downloads,
         regions, show_trunk, show_trail, drag_mode, rich_lighting, detailed_look, prims,
         show_pruned, automaton, plots_tab,
     )

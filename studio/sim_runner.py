@@ -37,7 +37,7 @@ def make_runner(scene: Scene, plan, start_positions: dict[str, np.ndarray] | Non
             world.move_region(name, c)
         for name, p in (start_positions or {}).items():
             world.move_object(name, p, UPRIGHT)
-        executor = Executor.from_plan(scene, plan, world=world, record=False)
+        executor = Executor.from_plan(scene, plan, world=world, record=True)
     except Exception as e:
         raise ExecutionUnavailable(f"building the MuJoCo world failed: {type(e).__name__}: {e}") from e
     if placement:
@@ -52,6 +52,11 @@ class ExecutorRunner:
         self.executor = executor
         self.dt = float(executor.dt)
         self.cone_limit = float(executor.controller.cp.cone_angle)
+
+    @property
+    def trace(self):
+        """The run's ``core.trace.Trace`` so far (what Download trace and report write)."""
+        return self.executor.trace
 
     def advance(self):
         return self.executor.step()

@@ -172,9 +172,25 @@ def test_plan_pressed_during_a_run_replaces_it(studio):
     studio.commands["run"]()
     wait_for(lambda: studio.live.sim_time > 0.5, what="the run to start")
     first = studio.plan_count
+    studio.tick()
+    studio.stage._trail_time = 0.0
+    studio.tick()
+    assert len(studio.stage.trail) >= 2 and studio.stage.trail_handle is not None
     plan(studio, THESIS_TASKS[1].formula)  # the run's thread must not deadlock with the planner's
     assert studio.machine.phase is Phase.READY and studio.plan_count == first + 1 and studio.live is None
     assert "move the book from pers1 to book" in studio.ui.plan_view.content
+    # every tab shares the run status: the run was stopped by the new plan, not silently made READY
+    assert "stopped: a new plan was made" in studio.ui.run_status.content
+    assert studio.stage.trail == [] and studio.stage.trail_handle is None  # the old run's trail is gone
+    # a plan with no run before it just says ready
+    plan(studio, THESIS_TASKS[0].formula)
+    assert "stopped" not in studio.ui.run_status.content and 'data-phase="ready"' in studio.ui.run_status.content
+
+
+def test_a_formula_that_already_holds_counts_no_transfer(studio):
+    plan(studio, "F meat.prep")
+    html = studio.ui.plan_view.content
+    assert "(0 transfers, 0 actions)" in html and "already holds" in html and "<li>" not in html
 
 
 def test_region_shape_switch_and_replan_from_current_state(studio):
