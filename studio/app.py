@@ -26,6 +26,7 @@ from core.ltl import Automaton
 from core.robot import Jaco
 from core.scene import INTER, REGION_SHAPES, Scene
 from studio import downloads, fragments
+from studio.automaton_explorer import explorer_html
 from studio.automaton_view import automaton_svg, graph_from_automaton
 from studio.execution import LiveRun, Snapshot, StepReport
 from studio.panels import CUSTOM_HINT, SPEEDS, build_panels
@@ -115,6 +116,7 @@ class Studio:
         self.plan_count = 0
         self.automata: dict[bool, Automaton] = {}
         self._svg: str | None = None
+        self._drawings = 0
         """The automaton drawing last shown (Download automaton SVG)."""
         self._last_trace = None
         self._stopped_by_plan = False
@@ -392,9 +394,11 @@ class Studio:
         title = f"{'pruned' if a.pruned else 'full'} automaton: {a.num_states} states, {a.num_edges} edges"
         if a is not planned:
             title += " (not the one planned on)"
-        svg = automaton_svg(graph_from_automaton(a), current=current, run=run, title=title)
+        graph = graph_from_automaton(a)
+        svg = automaton_svg(graph, current=current, run=run, title=title)
         self._svg = svg
-        self.ui.automaton.content = f'<div data-studio="automaton">{svg}</div>'
+        self._drawings += 1
+        self.ui.automaton.content = explorer_html(svg, graph, self._drawings)
 
     def _current_dfa_state(self) -> int | None:
         """The automaton state once the transfers completed so far are placed (on the plan's run)."""

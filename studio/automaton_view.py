@@ -24,6 +24,8 @@ MARGIN = 34.0
 MAX_LABEL_CHARS = 30
 MAX_LAYER_WIDTH = 5
 """States per row; a wider layer wraps (task 4's automaton has 28 states)."""
+HIT_WIDTH = 10
+"""Width (px of the drawing) of the invisible stroke over each edge that a pointer hovers."""
 MAX_DRAWN_LABELS = 40
 """Above this many edges the labels move into hover tooltips only (task 4 has 218 edges)."""
 
@@ -249,7 +251,7 @@ def automaton_svg(
     ]
     if title:
         out.append(f'<text x="6" y="14" font-size="11" fill="#555">{html.escape(title)}</text>')
-    labels = []
+    labels, hits = [], []
     for (s, d), label in sorted(graph.merged.items(), key=lambda kv: (kv[0] in run_edges, kv[0])):
         on_run = (s, d) in run_edges
         if s == d:
@@ -274,6 +276,8 @@ def automaton_svg(
             f'<path class="{cls}" d="{path}" fill="none" stroke="{colour}" stroke-width="{width}" '
             f'marker-end="url(#arrow-{marker})"><title>{s} → {d}: {html.escape(label)}</title></path>'
         )
+        hits.append(f'<path d="{path}" fill="none" stroke="transparent" stroke-width="{HIT_WIDTH}" '
+                    f'data-hit="{s} → {d}: {html.escape(label)}"/>')
         if not many or on_run:
             anchor = "start" if s == d else "middle"
             labels.append(
@@ -281,6 +285,7 @@ def automaton_svg(
                 f'fill="{COLOURS["run_edge"] if on_run else COLOURS["label"]}" paint-order="stroke" '
                 f'stroke="#fff" stroke-width="3">{html.escape(_short(label))}<title>{html.escape(label)}</title></text>'
             )
+    out.extend(hits)  # over the edges, under the states: hovering near an edge finds it (studio.automaton_explorer)
     ix, iy = pos[graph.initial]
     out.append(
         f'<path d="M{ix - NODE_RADIUS - 22:.1f},{iy:.1f} L{ix - NODE_RADIUS - 1:.1f},{iy:.1f}" '

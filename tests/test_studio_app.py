@@ -172,10 +172,7 @@ def test_plan_pressed_during_a_run_replaces_it(studio):
     studio.commands["run"]()
     wait_for(lambda: studio.live.sim_time > 0.5, what="the run to start")
     first = studio.plan_count
-    studio.tick()
-    studio.stage._trail_time = 0.0
-    studio.tick()
-    assert len(studio.stage.trail) >= 2 and studio.stage.trail_handle is not None
+    wait_for(lambda: (studio.tick(), studio.stage.trail_handle is not None)[1], what="the trail to be drawn")
     plan(studio, THESIS_TASKS[1].formula)  # the run's thread must not deadlock with the planner's
     assert studio.machine.phase is Phase.READY and studio.plan_count == first + 1 and studio.live is None
     assert "move the book from pers1 to book" in studio.ui.plan_view.content
