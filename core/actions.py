@@ -19,6 +19,27 @@ Targets (Fig. 3.5):
 Pose targets point the gripper down with the yaw that lines the fingers up with a face of the
 object (the one of the four closest to the current yaw) for pre-move and move, and keep the
 current yaw for the other actions.
+
+The second column, :attr:`ActionSpec.relaxed` (§7.2, Table 5.1: "most steps could be relaxed by
+controlling the end-effector distance to a plane"), is what an action becomes at relax level
+``all``; at level ``place`` only the relaxed hold is relaxed, as in the thesis. A relaxed step has
+the distance-to-plane objective (eq. 4.24) and a region of interest of §5.4, both named by a
+:class:`Relaxation`:
+
+* post-grasp hold: the plane at its exact pose's height (``approach_height`` above the object's top
+  at the source), inside a vertical *column* around the start: the object leaves its source
+  straight up, as in the exact step, but ends as soon as it is clear;
+* hold: the plane at the height of ``inter`` (§3.3.2: the intermediate location stays in the
+  abstraction), inside a cone trunk whose disk on that plane lies *ahead*, above the destination
+  the next relaxed hold places into; ``inter`` becomes a safe height crossed on the way, and the
+  relaxed hold that follows starts inside its own region and goes straight down;
+* post-place move: like the post-grasp hold, straight up from the placed object to its exact pose's
+  height;
+* pre-move and move stay exact: the move's centre line (eq. 4.12) must hold from its first step and
+  the fingers must line up with a face before they reach the object (Table 5.1's "No" for the move;
+  the pre-move is what the move needs). Grasp and place only open or close the fingers.
+
+Every relaxed step keeps all the constraints of its exact row and adds its region.
 """
 
 from __future__ import annotations
@@ -44,6 +65,29 @@ EXCLUDE_NONE = "none"
 EXCLUDE_ACTION_OBJECT = "action object"  # the object approached (move) or just placed (post-place move)
 EXCLUDE_HELD = "held"  # j != o_gripper
 
+RELAX_LEVELS = ("place", "all")
+"""``place``: only the relaxed hold, the thesis's one relaxed step; ``all``: the relaxed column."""
+
+# target planes of relaxed steps
+PLANE_TARGET = "target"  # grasp_height above the region centre (the held object touches the table)
+PLANE_LIFT = "lift"  # through the exact step's pose target, horizontal
+PLANE_SAFE = "safe"  # the height of the intermediate location inter
+# regions of interest of relaxed steps
+REGION_TARGET = "target"  # the relaxed target square (pyramid trunk) or disk (cone trunk) of §6.3.1
+REGION_COLUMN = "column"  # vertical cylinder of radius ConstraintParams.column_radius around the start
+REGION_AHEAD = "ahead"  # cone trunk over the next relaxed hold's target disk
+
+
+@dataclass(frozen=True)
+class Relaxation:
+    """How a relaxed step is set up: which target plane (eq. 4.24) and which region of interest (§5.4)."""
+
+    plane: str
+    region: str
+    keep_orientation: bool = False
+    """Also hold the gripper pointing down with the yaw it starts with (eq. 4.1's rotation part), so
+    that the free rotation does not tilt the gripper against the line-cone into a local minimum (ours)."""
+
 
 @dataclass(frozen=True)
 class ActionSpec:
@@ -56,23 +100,41 @@ class ActionSpec:
     """If set, the action converges only once the end-effector is also within this horizontal
     distance (m) of its target (ours): the pre-move ends on the object's centre line, so the move's
     line constraint (eq. 4.12) holds to 1 mm from its first step."""
+    relaxation: Relaxation | None = None
+    """Target plane and region of interest of a distance-to-plane step."""
+    relaxed: "ActionSpec | None" = None
+    """The second column: this action at relax level ``all`` (None: it stays as it is)."""
+
+    def at(self, level: str) -> "ActionSpec":
+        """This row at relax level ``level`` (one of :data:`RELAX_LEVELS`)."""
+        if level not in RELAX_LEVELS:
+            raise ValueError(f"unknown relax level {level!r}; choose one of {', '.join(RELAX_LEVELS)}")
+        return self.relaxed if level == "all" and self.relaxed is not None else self
 
 
 _COMMON = (VELOCITY, ENVIRONMENT, OBJECTS, ROBOT_AXIS, APPROACH_CONE)
+_RELAXED = _COMMON + (REGION,)
+_LIFT = Relaxation(PLANE_LIFT, REGION_COLUMN, keep_orientation=True)
 
 TABLE_4_1: dict[ActionKind, ActionSpec] = {
     ActionKind.PRE_MOVE: ActionSpec("pose", _COMMON, EXCLUDE_NONE, lateral_tolerance=5e-4),
     ActionKind.MOVE: ActionSpec("pose", _COMMON + (CENTRE_LINE,), EXCLUDE_ACTION_OBJECT),
     ActionKind.GRASP: ActionSpec(None),
-    ActionKind.POST_GRASP_HOLD: ActionSpec("pose", _COMMON, EXCLUDE_HELD),
-    ActionKind.HOLD: ActionSpec("pose", _COMMON, EXCLUDE_HELD),
-    ActionKind.RELAXED_HOLD: ActionSpec("plane", _COMMON + (REGION,), EXCLUDE_HELD),
+    ActionKind.POST_GRASP_HOLD: ActionSpec("pose", _COMMON, EXCLUDE_HELD,
+                                           relaxed=ActionSpec("plane", _RELAXED, EXCLUDE_HELD, relaxation=_LIFT)),
+    ActionKind.HOLD: ActionSpec("pose", _COMMON, EXCLUDE_HELD,
+                                relaxed=ActionSpec("plane", _RELAXED, EXCLUDE_HELD,
+                                                   relaxation=Relaxation(PLANE_SAFE, REGION_AHEAD, keep_orientation=True))),
+    ActionKind.RELAXED_HOLD: ActionSpec("plane", _RELAXED, EXCLUDE_HELD, relaxation=Relaxation(PLANE_TARGET, REGION_TARGET)),
     ActionKind.PLACE: ActionSpec(None),
-    ActionKind.POST_PLACE_MOVE: ActionSpec("pose", _COMMON, EXCLUDE_ACTION_OBJECT),
+    ActionKind.POST_PLACE_MOVE: ActionSpec("pose", _COMMON, EXCLUDE_ACTION_OBJECT,
+                                           relaxed=ActionSpec("plane", _RELAXED, EXCLUDE_ACTION_OBJECT, relaxation=_LIFT)),
 }
-"""Table 4.1. The move excludes the approached object's cylinder (the end-effector must enter it)
-and the post-place move the placed one (it starts inside it); the region family is the four planes
-W(pi_4..7) for square regions and the point-cone W(l_cone^point) for circular regions."""
+"""Table 4.1, with the relaxed column (:attr:`ActionSpec.relaxed`) beside it. The move excludes the
+approached object's cylinder (the end-effector must enter it) and the post-place move the placed
+one (it starts inside it); the region family is the four planes W(pi_4..7) for the relaxed hold into
+a square region and the point-cone W(l_cone^point) for a circular one and for every other relaxed
+step (a column or a cone trunk)."""
 
 
 @dataclass
@@ -168,6 +230,26 @@ def target_plane(location: str, world: WorldState, scene) -> Plane:
     """The relaxed hold's target plane: horizontal, ``grasp_height`` above the region centre (eq. 4.24)."""
     c = world.region(location)
     return Plane(np.array([0.0, 0.0, 1.0]), float(c[2] + scene.robot.grasp_height))
+
+
+def relaxed_plane(relaxation: Relaxation, action, world: WorldState, scene, ee: EndEffector,
+                  start: EndEffector) -> Plane:
+    """The horizontal target plane of a relaxed step, its normal pointing to the side the step starts on.
+
+    ``target``: :func:`target_plane`; ``lift``: through the exact step's pose target (eq. 4.24 with
+    the height of Table 4.1's pose); ``safe``: at the height of the intermediate location.
+    """
+    rule = relaxation.plane
+    if rule == PLANE_TARGET:
+        return target_plane(action.location, world, scene)
+    if rule == PLANE_LIFT:
+        height = float(pose_target(action.kind, action.object, action.location, world, scene, ee, start)[0][2])
+    elif rule == PLANE_SAFE:
+        height = float(np.asarray(world.regions.get("inter", scene.robot.inter), dtype=float)[2])
+    else:
+        raise ValueError(f"unknown relaxed plane {rule!r}")
+    up = 1.0 if start.position[2] >= height else -1.0
+    return Plane(np.array([0.0, 0.0, up]), up * height)
 
 
 def cylinder_objects(spec: ActionSpec, obj: str, world: WorldState) -> list[str]:

@@ -286,7 +286,9 @@ class PointCone:
     4.16-4.17): h_c = d^pi_{p,pi}, R'^2 = ((h + h_c) tan phi)^2 = (r + (h_c - anchor) tan phi)^2,
     D~_l = R'^2 - D^2 with D^2 the squared distance to the axis, and the row
     [J_{p,l} - 2 tan(phi) R' J_{p,pi}] qdot <= eta_l D~_l  (2 tan^2(phi)(h + h_c) = 2 tan(phi) R').
-    ``values`` holds R' - D (m), positive inside.
+    ``values`` holds the signed distance to the cone's surface, (R' - D) cos(phi) (m), positive
+    inside: like the planes' values it is measured perpendicular to the boundary, so a flat cone
+    (large phi) does not report a tracking error along its axis as a large radial one.
     """
 
     n_rows = 1
@@ -305,6 +307,7 @@ class PointCone:
         self._c = trunk.center.copy()
         self._r = trunk.radius
         self._tan = trunk.tan_phi
+        self._cos = 1.0 / math.sqrt(1.0 + trunk.tan_phi**2)
         self._anchor = trunk.anchor
         self._nt = tuple(self._n.tolist())
         self._g = np.zeros(3)
@@ -324,7 +327,7 @@ class PointCone:
         ux, uy, uz = vx - along * nx, vy - along * ny, vz - along * nz  # perpendicular offset from the axis
         D2 = ux * ux + uy * uy + uz * uz
         R1 = self._r + self._tan * (h_c - self._anchor)  # R' (eq. 4.16)
-        self.values[0] = R1 - math.sqrt(D2)
+        self.values[0] = (R1 - math.sqrt(D2)) * self._cos
         k = 2.0 * self._tan * R1  # 2 tan^2(phi) (h + h_c)
         g = self._g  # J_cone,p = (2 u - k n)^T J_p (eq. 4.23)
         g[0], g[1], g[2] = 2.0 * ux - k * nx, 2.0 * uy - k * ny, 2.0 * uz - k * nz

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from core import actions as A
-from core.actions import TABLE_4_1, ActionSpec, WorldState, pose_target, target_plane
+from core.actions import TABLE_4_1, ActionSpec, WorldState, pose_target, relaxed_plane
 from core.constraints import (
     INF,
     ApproachCone,
@@ -46,7 +46,7 @@ from core.geometry import ConeTrunk, PyramidTrunk
 from core.objectives import PlaneDistanceObjective, PoseObjective
 from core.params import ConstraintParams, ControllerParams
 from core.qp import ControlQP
-from core.robot import Jaco
+from core.robot import Jaco, pointing_down
 from core.steps import ActionKind, ExecutedAction
 
 __all__ = ["MotionController", "StepResult", "WorldState", "ControlError"]
@@ -103,11 +103,15 @@ class MotionController:
         self._qdot_prev = np.zeros(6)  # last commanded joint velocity, kept across actions
 
     # ---- set-up --------------------------------------------------------------------------------
-    def begin(self, action: ExecutedAction, q: np.ndarray, world: WorldState) -> None:
-        """Set up ``action`` from joint angles ``q`` and the world: objective, constraints, region, QP."""
-        spec = TABLE_4_1[action.kind]
+    def begin(self, action: ExecutedAction, q: np.ndarray, world: WorldState, then: ExecutedAction | None = None) -> None:
+        """Set up ``action`` from joint angles ``q`` and the world: objective, constraints, region, QP.
+
+        ``then`` is the action that follows (if any): a relaxed hold at level ``all`` heads for the
+        region above the place ``then`` goes down into (:data:`core.actions.REGION_AHEAD`).
+        """
+        spec = TABLE_4_1[action.kind].at(self.params.relax)
         self._check(action, world)
-        self.action, self.spec = action, spec
+        self.action, self.spec, self.then = action, spec, then
         self.steps = 0
         self._stable = 0
         self._last_error = None
@@ -121,6 +125,8 @@ class MotionController:
         q = np.asarray(q, dtype=float)
         ee = self.robot.forward(q)
         self._start = _copy_ee(ee)
+        if spec.relaxation is not None and spec.relaxation.region == A.REGION_AHEAD and self._ahead(ee, world) is None:
+            spec = self.spec = TABLE_4_1[action.kind]  # no straight way ahead: the exact step
         cp, scene = self.cp, self.scene
         self._cyl_names = A.cylinder_objects(spec, action.object, world)
         builders = {
@@ -138,8 +144,10 @@ class MotionController:
             self.constraints += builders[family]()
         if spec.objective == "pose":
             self.objective = PoseObjective(*pose_target(action.kind, action.object, action.location, world, scene, ee, self._start))
+        elif spec.relaxation.keep_orientation:
+            self.objective = PlaneDistanceObjective(self._plane(world, ee), rotation=pointing_down(A.ee_yaw(ee.rotation)))
         else:
-            self.objective = PlaneDistanceObjective(target_plane(action.location, world, scene))
+            self.objective = PlaneDistanceObjective(self._plane(world, ee))
         n_rows = sum(c.n_rows for c in self.constraints)
         self._qp = ControlQP(n_rows, solver=self.params.solver)
         self._slices = []
@@ -167,10 +175,27 @@ class MotionController:
         ]
         return []
 
+    def _plane(self, world: WorldState, ee):
+        return relaxed_plane(self.spec.relaxation, self.action, world, self.scene, ee, self._start)
+
     def _region(self, action, ee, world):
-        plane = target_plane(action.location, world, self.scene)
-        centre = world.region(action.location) + self._grasp_offset(ee, world)
+        """The region of interest of a relaxed step (§5.4), set up from ``ee`` (eqs. 4.13-4.15), and its constraint."""
+        plane = self._plane(world, ee)
         cp = self.cp
+        rule = self.spec.relaxation.region
+        if rule == A.REGION_COLUMN:  # straight along the plane normal from here
+            self.region_of_interest = ConeTrunk.around(plane, ee.position, cp.column_radius, ee.position, margin=0.0,
+                                                       anchor=self.params.error_norm)
+            return PointCone(self.region_of_interest, cp.relaxed_region_eta)
+        if rule == A.REGION_AHEAD:  # towards the disk above the place the next relaxed hold goes down into
+            centre = self._ahead(ee, world)
+            if centre is None:  # the region moved so that the way passes the robot axis: keep the old disk
+                centre = self.region_of_interest.center if self.region_of_interest is not None else ee.position
+            radius = min(self.scene.target_radius, self.scene.target_side / 2.0)
+            self.region_of_interest = ConeTrunk.around(plane, centre, radius, ee.position, margin=cp.ahead_margin,
+                                                       anchor=self.params.error_norm)
+            return PointCone(self.region_of_interest, cp.relaxed_region_eta)
+        centre = world.region(action.location) + self._grasp_offset(ee, world)
         if self.scene.region_shape == "square":
             self.region_of_interest = PyramidTrunk.around(plane, centre, self.scene.target_side, ee.position, margin=cp.region_margin,
                                                            anchor=self.params.error_norm)
@@ -178,6 +203,21 @@ class MotionController:
         self.region_of_interest = ConeTrunk.around(plane, centre, self.scene.target_radius, ee.position, margin=cp.region_margin,
                                                            anchor=self.params.error_norm)
         return PointCone(self.region_of_interest, cp.point_cone_eta)
+
+    def _ahead(self, ee, world: WorldState) -> np.ndarray:
+        """Centre of the disk a relaxed hold heads for: above the place the next relaxed hold goes down
+        into; None when there is no such place or when the straight way there passes the robot's axis
+        cylinder W(l_z) closer than ``ahead_clearance``: sliding round the cylinder towards a disk is
+        a local minimum, and the exact hold to the intermediate location (§3.3.2) is the way round."""
+        then = self.then
+        if then is None or then.kind is not ActionKind.RELAXED_HOLD or then.location not in world.regions:
+            return None
+        goal = world.region(then.location) + self._grasp_offset(ee, world)
+        a, b, base = ee.position[:2], goal[:2], self.robot.base[:2]
+        ab = b - a
+        t = float(np.clip((base - a) @ ab / max(float(ab @ ab), 1e-12), 0.0, 1.0))
+        passing = float(np.linalg.norm(a + t * ab - base))
+        return goal if passing >= self.cp.axis_radius + self.cp.ahead_clearance else None
 
     def _grasp_offset(self, ee, world: WorldState) -> np.ndarray:
         """Horizontal offset of the end-effector from the held object's centre (ours).
@@ -207,10 +247,16 @@ class MotionController:
     def _world_key(self, world: WorldState) -> tuple:
         """The part of the world this action's targets depend on (re-targeting only when it changes)."""
         kind, act = self.action.kind, self.action
+        if self.spec.relaxation is not None and self.spec.relaxation.region == A.REGION_COLUMN:
+            return ()  # a lift straight up from where the step began
         if kind in (ActionKind.PRE_MOVE, ActionKind.MOVE, ActionKind.POST_PLACE_MOVE):
             return tuple(world.objects[act.object].ravel().tolist())
         if kind is ActionKind.HOLD:
-            return tuple(np.asarray(world.regions.get("inter", self.scene.robot.inter)).tolist())
+            key = tuple(np.asarray(world.regions.get("inter", self.scene.robot.inter)).tolist())
+            then = self.then
+            if self.spec.relaxation is not None and then is not None and then.location in world.regions:
+                key += tuple(world.region(then.location).tolist())
+            return key
         if kind is ActionKind.RELAXED_HOLD:
             return tuple(world.region(act.location).tolist())
         return ()
@@ -229,7 +275,7 @@ class MotionController:
         if self.objective.kind == "pose":
             self.objective.set_target(*pose_target(act.kind, act.object, act.location, world, self.scene, ee, self._start))
             return
-        self.objective.set_plane(target_plane(act.location, world, self.scene))
+        self.objective.set_plane(self._plane(world, ee))
         if self._region_c is not None:  # the region moved: set the region of interest up again from here
             fresh = self._region(act, ee, world)
             if isinstance(fresh, PointCone):

@@ -364,8 +364,9 @@ class Executor:
             self.world.set_gripper(False)
             self._phase_end = self.world.time + self.config.release_seconds
             return None
+        then = self.actions[self.index + 1] if self.index + 1 < len(self.actions) else None
         try:
-            self.controller.begin(action, self.world.q, self.world_state())
+            self.controller.begin(action, self.world.q, self.world_state(), then)
         except (ControlError, KeyError, ValueError) as exc:
             return self._fail("setup_error", str(exc))
         self._roi = None

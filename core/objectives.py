@@ -42,15 +42,20 @@ class PoseObjective:
 
 
 class PlaneDistanceObjective:
-    """Distance-to-plane control (eq. 4.24): d~ = d_{eff,n_pi} - d_desired, J = n^T J_p."""
+    """Distance-to-plane control (eq. 4.24): d~ = d_{eff,n_pi} - d_desired, J = n^T J_p.
+
+    With ``rotation``, the task also holds that end-effector orientation: x~ = [d~; log(R R_d^T)],
+    J = [n^T J_p; J_w] (the rotation rows of the pose objective, eq. 4.1), 4 DOF instead of 1.
+    """
 
     kind = "plane"
-    size = 1
 
-    def __init__(self, plane: Plane, desired: float = 0.0):
-        self.error = np.zeros(1)
-        self._J = np.zeros((1, 6))
+    def __init__(self, plane: Plane, desired: float = 0.0, rotation: np.ndarray | None = None):
+        self.size = 1 if rotation is None else 4
+        self.error = np.zeros(self.size)
+        self._J = np.zeros((self.size, 6))
         self.desired = float(desired)
+        self._rot_t = None if rotation is None else np.asarray(rotation, dtype=float).reshape(3, 3).T.copy()
         self.set_plane(plane)
 
     def set_plane(self, plane: Plane) -> None:
@@ -61,4 +66,7 @@ class PlaneDistanceObjective:
     def evaluate(self, ee: EndEffector) -> tuple[np.ndarray, np.ndarray]:
         self.error[0] = float(self._n @ ee.position) - self._d - self.desired
         np.dot(self._n, ee.jacobian[:3], out=self._J[0])
+        if self._rot_t is not None:
+            self.error[1:] = pin.log3(ee.rotation @ self._rot_t)
+            self._J[1:] = ee.jacobian[3:]
         return self.error, self._J

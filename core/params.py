@@ -37,6 +37,14 @@ class ConstraintParams:
     point_cone_eta: float = 50.0
     # extra room (m) given to the region of interest at the start height so the start is strictly inside (ours)
     region_margin: float = 1e-3
+    # radius (m) of the vertical column a relaxed post-grasp hold or post-place move rises in (ours)
+    column_radius: float = 0.025
+    # the relaxed hold heads straight for the destination only if that way keeps this far (m) outside W(l_z) (ours)
+    ahead_clearance: float = 0.05
+    # extra room (m) at the start height of the cone trunk ahead: the arm still rises from the step before (ours)
+    ahead_margin: float = 0.02
+    # gain of the point-cone of the relaxed steps other than the relaxed hold (column, cone trunk ahead) (ours)
+    relaxed_region_eta: float = 50.0
 
 
 @dataclass(frozen=True)
@@ -54,6 +62,7 @@ class ControllerParams:
     solver: str = "osqp"  # "osqp" (default, the thesis's design) or "daqp"
     smoothing: float = 0.0  # mu of mu ||qdot - qdot_prev||^2 added to eq. (4.1) (ours)
     max_acceleration: float = 10.0  # rad/s^2 bound on |qdot - qdot_prev| / T, 0 = none (ours)
+    relax: str = "all"  # "place": the thesis's one relaxed step; "all": Table 4.1's relaxed column (ours, §7.2)
 
     def stability(self, objective_kind: str) -> float:
         return self.pose_stability if objective_kind == "pose" else self.plane_stability

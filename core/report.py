@@ -106,7 +106,8 @@ def path_figures(trace: Trace, out: Path, only: int | None = None) -> list[Path]
     ``only``: just the relaxed hold with that action index."""
     a = trace.arrays
     actions = trace.meta["actions"]
-    rois = {ev["action_index"]: ev for ev in trace.events if ev["kind"] == "region_of_interest"}
+    rois = {ev["action_index"]: ev for ev in trace.events  # relaxed holds only (level "all" relaxes more steps)
+            if ev["kind"] == "region_of_interest" and actions[ev["action_index"]]["kind"] == "relaxed_hold"}
     written = []
     for k, (index, roi) in enumerate(sorted(rois.items())):
         if only is not None and index != only:

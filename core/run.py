@@ -1,13 +1,13 @@
 """Command line: plan a task and execute it headless in MuJoCo.
 
-    python -m core.run --scene assistive [--regions square|circle] [--json] [--trace FILE] FORMULA
+    python -m core.run --scene assistive [--regions square|circle] [--relax place|all] [--json] [--trace FILE] FORMULA
 
 Plans with :func:`core.planner.plan_task`, then runs the plan's actions in closed loop
 (:class:`core.executor.Executor`). ``--json`` prints one object::
 
     {"satisfiable", "executed", "failure", "final_objects": {name: {"position", "location"}},
      "regions": {location: {"label", "center", "shape", "size"}}, "min_signed_distance": {constraint: m},
-     "sim_seconds", "wall_seconds", ...}
+     "sim_seconds", "wall_seconds", "relax", ...}
 
 ``--trace FILE`` (``.npz`` or ``.jsonl``) saves the per-step trace for ``python -m core.report``.
 
@@ -35,8 +35,11 @@ from core.cli import (
     Parser,
     report_task_error,
 )
+from core.actions import RELAX_LEVELS
+from core.controller import MotionController
 from core.executor import ExecutionConfig, Executor
 from core.ltl import TaskError
+from core.params import ControllerParams
 from core.planner import plan_task
 from core.scene import REGION_SHAPES, SceneError, load_scene
 from core.trace import FORMATS, TraceError, unit_of
@@ -52,6 +55,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("formula", metavar="FORMULA", help="co-safe LTL in Spot's syntax over object.label propositions")
     p.add_argument("--scene", default="assistive", help="a scene name in scenes/ or a path to a .toml (default: assistive)")
     p.add_argument("--regions", choices=REGION_SHAPES, default=None, help="region shape (default: the scene file's)")
+    p.add_argument("--relax", choices=RELAX_LEVELS, default=ControllerParams.relax,
+                   help="place: relax only the hold into the target region (the thesis); all: every step that can be "
+                   f"relaxed (Table 4.1's relaxed column) (default: {ControllerParams.relax})")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a readable report")
     p.add_argument("--trace", metavar="FILE", default=None, help="save the per-step trace (.npz or .jsonl)")
     p.add_argument("--prune", action="store_true", help="prune impossible automaton edges before planning (§7.2)")
@@ -85,12 +91,16 @@ def quiet_stdout():
             os.close(saved)
 
 
-def run(scene, formula: str, prune: bool = False, time_budget: float = 10.0, config: ExecutionConfig = ExecutionConfig()):
-    """Plan ``formula`` in ``scene`` and execute the plan; returns (planning result, execution result or None)."""
+def run(scene, formula: str, prune: bool = False, time_budget: float = 10.0, config: ExecutionConfig = ExecutionConfig(),
+        relax: str = ControllerParams.relax):
+    """Plan ``formula`` in ``scene`` and execute the plan at relax level ``relax``; returns (planning
+    result, execution result or None)."""
     result = plan_task(scene, formula, prune=prune, time_budget=time_budget)
     if result.plan is None:
         return result, None
-    executor = Executor(scene, result.plan.actions, config=config, meta={"formula": formula})
+    controller = MotionController(scene, params=ControllerParams(relax=relax))
+    executor = Executor(scene, result.plan.actions, controller=controller, config=config,
+                        meta={"formula": formula, "relax": relax})
     return result, executor.run()
 
 
@@ -176,13 +186,14 @@ def main(argv: list[str] | None = None) -> int:
             return EXIT_BAD_INPUT
         config = replace(ExecutionConfig(), action_time_limit=args.action_time_limit)
         with quiet_stdout():
-            planning, execution = run(scene, args.formula, args.prune, args.time_budget, config)
+            planning, execution = run(scene, args.formula, args.prune, args.time_budget, config, args.relax)
     except TaskError as e:
         return report_task_error(e, args.formula)
     except SceneError as e:
         print(f"error: invalid scene: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     report = report_json(scene, planning, execution, time.perf_counter() - t0)
+    report["relax"] = args.relax
     if execution is not None and args.trace is not None:
         try:
             execution.trace.save(args.trace)

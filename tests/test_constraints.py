@@ -48,6 +48,9 @@ def constraints():
         "centre line": (CentreLine(np.array([0.3, 0.1, 0.0]), gain=10.0), 10.0),
         "approach cone": (ApproachCone(0.1, 50.0), 50.0),
         "point cone": (PointCone(cone, 50.0), 50.0),
+        # a relaxed hold's cone trunk below a plane above the start (normal down, level "all")
+        "point cone under a plane": (PointCone(ConeTrunk.around(Plane(np.array([0.0, 0.0, -1.0]), -0.5), [0.1, 0.3, 0], 0.0434,
+                                                                start, margin=0.02, anchor=0.009), 50.0), 50.0),
     }
 
 
@@ -184,7 +187,8 @@ def test_objective_jacobians_match_finite_differences(robot):
         plane = PlaneDistanceObjective(Plane(np.array([0.0, 0.6, 0.8]), 0.1))
         # a pose target close to the current pose, where d/dt log(R R_d^T) = w to first order
         pose = PoseObjective(ee.position + [0.1, 0.0, -0.05], ee.rotation @ pin_exp([1e-4, -2e-4, 1e-4]))
-        for obj, atol in ((plane, 1e-6), (pose, 1e-3)):
+        held = PlaneDistanceObjective(Plane(np.array([0.0, 0.0, -1.0]), -0.3), rotation=ee.rotation @ pin_exp([2e-4, 1e-4, -1e-4]))
+        for obj, atol in ((plane, 1e-6), (pose, 1e-3), (held, 1e-3)):
             err, J = obj.evaluate(robot.forward(q))
             J = J.copy()
             fd = np.zeros_like(J)
@@ -197,6 +201,8 @@ def test_objective_jacobians_match_finite_differences(robot):
             assert np.allclose(J, fd, atol=atol)
             if obj is pose:
                 assert np.allclose(J[:3], fd[:3], atol=1e-6)  # the position part is exact
+            if obj is held:
+                assert np.allclose(J[:1], fd[:1], atol=1e-6)  # the distance row is exact
 
 
 def pin_exp(w):

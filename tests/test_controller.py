@@ -235,7 +235,37 @@ def test_table_4_1_covers_every_action():
     assert set(TABLE_4_1) == set(ActionKind)
     for kind, spec in TABLE_4_1.items():
         assert (spec.objective is None) == kind.is_gripper
-    assert TABLE_4_1[ActionKind.RELAXED_HOLD].objective == "plane"
+        for level in ("place", "all"):
+            relaxed = spec.at(level)
+            assert set(spec.constraints) <= set(relaxed.constraints), f"{kind.title} at {level} drops a constraint"
+            assert (relaxed.objective == "plane") == (relaxed.relaxation is not None)
+    assert [k for k in ActionKind if TABLE_4_1[k].at("place").objective == "plane"] == [ActionKind.RELAXED_HOLD]
+    assert {k for k in ActionKind if TABLE_4_1[k].at("all").objective == "plane"} == {
+        ActionKind.POST_GRASP_HOLD, ActionKind.HOLD, ActionKind.RELAXED_HOLD, ActionKind.POST_PLACE_MOVE}
+    assert TABLE_4_1[ActionKind.MOVE].at("all") == TABLE_4_1[ActionKind.MOVE]  # the grasp stays exact
+    with pytest.raises(ValueError, match="unknown relax level 'some'"):
+        TABLE_4_1[ActionKind.HOLD].at("some")
+
+
+def test_relaxed_lift_rises_in_its_column_to_the_exact_height(robot):
+    """Post-grasp hold at level all: distance to the plane of the exact pose's height, inside a
+    vertical column around the start; it ends at that height, within the column, pointing down."""
+    scene = small_scene()
+    world = holding(scene)
+    src = world.region("src")
+    grasp = ik(robot, src + [0, 0, scene.robot.grasp_height], pointing_down(0.0), HOME)
+    world.objects["cup"][:3, 3] = src + [0, 0, world.object_size / 2]
+    ctrl = MotionController(scene, robot, params=ControllerParams(relax="all"))
+    q, res, samples = run(ctrl, ExecutedAction(ActionKind.POST_GRASP_HOLD, "cup", "src"), grasp, world)
+    assert res.status == "converged", res.message
+    roi = ctrl.region_of_interest
+    assert isinstance(roi, ConeTrunk) and roi.tan_phi == 0.0
+    exact_z = src[2] + world.object_size + scene.robot.approach_height
+    assert abs(samples[-1]["p"][2] - exact_z) <= ctrl.params.error_norm + 1e-9
+    for s in samples:
+        assert roi.side_distance(s["p"]) >= -TOL
+        assert np.linalg.norm(s["p"][:2] - src[:2]) <= ctrl.cp.column_radius + TOL
+    assert float(samples[-1]["approach"] @ DOWN) > np.cos(0.02)
 
 
 def test_bad_input_gets_a_clear_message(robot):

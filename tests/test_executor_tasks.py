@@ -1,10 +1,13 @@
 """Thesis tasks 1-4 (eqs. 6.1-6.4) planned and executed end to end in MuJoCo, both region shapes.
 
-Each run is executed once per module (30-70 s of simulated time, a few seconds of wall time) and
+Each run is executed once per module (25-70 s of simulated time, a few seconds of wall time) and
 checked against the issue's "done when": the plan runs to the end, every object ends inside the
 region its last transfer named (whole footprint, resting, upright within 10°), the placements seen in
 the simulation satisfy the formula, no object that was not being moved is displaced by more than
-1 cm, and no constraint's signed distance goes below -1 mm.
+1 cm, no constraint's signed distance goes below -1 mm, and every relaxed step's end-effector path
+stays inside its region of interest. All eight runs use the default relax level (``all``: every
+relaxable step relaxed); task 1 in both shapes also runs at level ``place`` (the thesis's one
+relaxed step).
 """
 
 from __future__ import annotations
@@ -12,14 +15,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from core.controller import MotionController
 from core.executor import Executor, region_of
+from core.geometry import ConeTrunk
 from core.ltl import Automaton
+from core.params import ControllerParams
 from core.planner import THESIS_TASKS, plan_task
 from core.scene import INTER, load_scene
 from core.steps import ActionKind
 
 TASKS = THESIS_TASKS
-CASES = [(task, shape) for task in TASKS for shape in ("square", "circle")]
+DEFAULT = ControllerParams().relax
+CASES = [(task, shape, DEFAULT) for task in TASKS for shape in ("square", "circle")]
+CASES += [(1, shape, "place") for shape in ("square", "circle") if DEFAULT != "place"]
 DISTANCE_FLOOR = -1e-3
 """No signed distance (m) below -1 mm; the line-cone value is an angle: no more than 1 mrad past its limit."""
 
@@ -29,17 +37,22 @@ pytestmark = pytest.mark.sim
 class Run:
     """One executed task with the placements observed after every action."""
 
-    def __init__(self, task: int, shape: str):
+    def __init__(self, task: int, shape: str, relax: str):
         self.scene = load_scene("assistive", regions=shape)
         self.formula = TASKS[task]
         self.planning = plan_task(self.scene, self.formula)
         assert self.planning.plan is not None, self.planning.reason
-        self.executor = Executor(self.scene, self.planning.plan.actions)
+        ctrl = MotionController(self.scene, params=ControllerParams(relax=relax))
+        self.executor = Executor(self.scene, self.planning.plan.actions, controller=ctrl)
         world = self.executor.world
         self.observed = [self._placement()]
         self.boundary_positions = [{n: p.copy() for n, (p, _) in world.object_poses().items()}]
+        self.regions_of_interest = {}  # action index -> the region of interest its controller set up
         while True:
+            index = self.executor.index
             report = self.executor.step()
+            if ctrl.region_of_interest is not None and ctrl.action is self.planning.plan.actions[index]:
+                self.regions_of_interest[index] = ctrl.region_of_interest
             if report.status in ("action_done", "done", "failed"):
                 self.observed.append(self._placement())
                 self.boundary_positions.append({n: p.copy() for n, (p, _) in world.object_poses().items()})
@@ -52,7 +65,7 @@ class Run:
         return {n: (INTER if n == ex.held else region_of(self.scene, ex.world, n)) for n in self.scene.object_names}
 
 
-@pytest.fixture(scope="module", params=CASES, ids=[f"task{t}-{s}" for t, s in CASES])
+@pytest.fixture(scope="module", params=CASES, ids=[f"task{t}-{s}-{r}" for t, s, r in CASES])
 def run(request):
     return Run(*request.param)
 
@@ -126,3 +139,22 @@ def test_the_grasp_holds_from_grasp_to_place(run):
         rel = np.einsum("nji,nj->ni", a["ee_rotation"][i0:i1], a["object_position"][i0:i1, j] - a["ee_position"][i0:i1])
         drift = np.linalg.norm(rel - rel[0], axis=1).max()
         assert drift < 0.01, f"the {grasp['object']} slipped {drift * 1000:.1f} mm in the gripper"
+
+
+def test_every_relaxed_step_stays_inside_its_region_of_interest(run):
+    """The end-effector path of each relaxed step lies in the region of interest (§5.4) set up for
+    it, within 1 mm measured perpendicular to the region's side (geometry from core.geometry, not the
+    constraint rows), and the step ends on its target plane."""
+    trace, actions = run.result.trace, run.planning.plan.actions
+    relaxed = {i for i, a in enumerate(actions) if a.kind is ActionKind.RELAXED_HOLD}
+    assert relaxed <= set(run.regions_of_interest)
+    if run.executor.controller.params.relax == "all":
+        assert any(actions[i].kind is ActionKind.POST_GRASP_HOLD for i in run.regions_of_interest)
+    for index, roi in run.regions_of_interest.items():
+        start, stop = trace.action_span(index)
+        path = trace.arrays["ee_position"][start:stop]
+        scale = 1.0 / np.sqrt(1.0 + roi.tan_phi**2) if isinstance(roi, ConeTrunk) else 1.0
+        side = np.array([roi.side_distance(p) for p in path]) * scale
+        assert side.min() >= DISTANCE_FLOOR, f"{actions[index]}: the path leaves its region by {-side.min() * 1000:.1f} mm"
+        end = roi.target_plane.distance(path[-1])
+        assert end <= 0.02, f"{actions[index]}: ended {end * 1000:.0f} mm from its target plane"

@@ -26,9 +26,9 @@ def recorded(tmp_path_factory):
 
 
 def test_run_json_has_the_contract_keys(capsys):
-    code = run_cli.main(["--json", ONE_TRANSFER])
+    code = run_cli.main(["--json", "--relax", "place", ONE_TRANSFER])
     out = json.loads(capsys.readouterr().out)
-    assert code == 0
+    assert code == 0 and out["relax"] == "place"
     for key in ("satisfiable", "executed", "failure", "final_objects", "regions", "min_signed_distance", "sim_seconds", "wall_seconds"):
         assert key in out
     assert out["satisfiable"] is True and out["executed"] is True and out["failure"] is None
@@ -67,6 +67,7 @@ def test_an_execution_failure_names_the_action_and_the_reason(capsys):
         (["--trace", "out.csv", "F meat.heat"], "use a .npz or .jsonl"),
         (["--scene", "nowhere", "F meat.heat"], "invalid scene"),
         (["--action-time-limit", "0", "F meat.heat"], "must be positive"),
+        (["--relax", "most", "F meat.heat"], "invalid choice"),
     ],
 )
 def test_bad_input_exits_2_with_a_message_and_no_traceback(argv, message, capsys):
