@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from core.controller import MotionController
 from core.executor import FAILURE_REASONS, ExecutionConfig, Executor
+from core.params import ControllerParams
 from core.steps import ActionKind, ExecutedAction, transfer_actions
 
 pytestmark = pytest.mark.sim
@@ -78,8 +80,9 @@ def test_an_object_taken_from_the_gripper_is_a_lost_grasp(meat_to_heat):
     assert "meat" in res.failure.message
 
 
-def test_a_local_minimum_is_reported_as_stalled_with_the_blocking_constraints(meat_to_heat):
-    ex = meat_to_heat()
+def test_a_local_minimum_is_reported_as_stalled_with_the_blocking_constraints(meat_to_heat, scene):
+    # the thesis's relaxed hold from inter (level place): a diagonal way down the trunk a book can block
+    ex = meat_to_heat(controller=MotionController(scene, params=ControllerParams(relax="place")))
     _until(ex, ActionKind.RELAXED_HOLD)
     for _ in range(150):
         ex.step()

@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from core.controller import MotionController
 from core.executor import Executor, region_of
+from core.params import ControllerParams
 from core.planner import plan_task
 from core.scene import load_scene
 from core.steps import ActionKind
@@ -15,11 +17,11 @@ FLOOR = -1e-3
 OFFSET = 0.12
 
 
-def _executor(shape: str) -> Executor:
+def _executor(shape: str, relax: str = ControllerParams.relax) -> Executor:
     scene = load_scene("assistive", regions=shape)
     plan = plan_task(scene, "F meat.heat").plan
     assert [str(t) for t in plan.transfers] == ["move the meat from prep to heat"]
-    return Executor(scene, plan.actions)
+    return Executor(scene, plan.actions, controller=MotionController(scene, params=ControllerParams(relax=relax)))
 
 
 def _run_until(ex: Executor, condition) -> None:
@@ -49,7 +51,9 @@ def _relaxed_hold_halfway(ex: Executor):
 
 @pytest.mark.parametrize("shape", ["square", "circle"])
 def test_moving_the_target_region_mid_relaxed_hold(shape):
-    ex = _executor(shape)
+    # level place: the thesis's relaxed hold from inter, half way down a leaning trunk (at level all the
+    # hold ends above the region and the relaxed hold goes straight down, landing anywhere in the moved region)
+    ex = _executor(shape, "place")
     _run_until(ex, _relaxed_hold_halfway(ex))
     old = ex.world.region_centers["heat"].copy()
     moved = old + [0.0, -0.05, 0.0]  # 5 cm sideways, away from the prep region
@@ -73,7 +77,7 @@ def test_moving_the_target_region_mid_relaxed_hold(shape):
 
 
 def test_nudging_a_guarded_object_into_the_approach():
-    ex = _executor("square")
+    ex = _executor("square", "place")  # beside the leaning way down from inter (the thesis's relaxed hold)
     _run_until(ex, _relaxed_hold_halfway(ex))
     heat = ex.world.region_centers["heat"]
     ee = ex.robot.forward(ex.world.q).position
