@@ -34,11 +34,15 @@ from studio.plots import LivePlots
 from studio.planning import PlanningJob, PlanningOutcome
 from studio.robot_view import RobotView
 from studio.run_state import Event, Phase, Refused, RunStateMachine
-from studio.scene_view import (FAST_MATERIAL, REGION_HANDLE_OFFSET, RICH_MATERIAL, add_gizmos, add_region, add_static_scene,
-                               configure_lighting, region_top, set_detailed_look)
+from studio.scene_view import (FAST_MATERIAL, REGION_HANDLE_OFFSET, RICH_MATERIAL, add_gizmos, add_reach_mark, add_region,
+                               add_static_scene, configure_lighting, region_top, remove_scene, set_detailed_look)
+from studio.editor import SceneDraft
+from studio.editor_panel import build_editor
+from studio.reach import reach_of
+from studio.scene_edits import SceneEdits, meaning_of_robot
 from studio.sim_runner import ExecutionUnavailable, make_runner
 from studio.stage import Stage
-from studio.tasks import preset_by_title
+from studio.tasks import CUSTOM, preset_by_title, preset_titles
 
 log = logging.getLogger("studio")
 
@@ -127,11 +131,11 @@ class Studio:
         self.last_report: StepReport | None = None
         self._reports: deque[tuple[LiveRun | None, StepReport]] = deque()
 
-        self.region_centres = {loc.name: np.array(loc.center, dtype=float) for loc in scene.locations}
-        self.object_positions = {
-            o.name: np.array([*scene.location(o.initial).center[:2], scene.table_top + o.size / 2]) for o in scene.objects
-        }
-        self.start_positions = {k: v.copy() for k, v in self.object_positions.items()}
+        self._positions_from_scene()
+        self.draft = SceneDraft(scene.data)
+        """The scene file's data the page edits (studio.editor); ``self.scene`` is its validated scene."""
+        self.reach: dict = {}
+        self._reach_marks: dict[str, list] = {}
 
         api = server.scene
         self.handles = add_static_scene(api, scene)
@@ -146,8 +150,22 @@ class Studio:
         server.initial_camera.look_at = (0.15, 0.0, 0.05)
         self.ui = build_panels(server, scene, speed if speed in SPEEDS else 1.0)
         self.plots = LivePlots(server.gui, self.ui.plots_tab)
+        self.editor = build_editor(server.gui, self.ui.scene_tab, scene)
+        self.edits = SceneEdits(self)
         self._wire()
+        self._wire_gizmos()
+        self.edits.wire(self._guard)
+        self._update_reach()
+        self.editor.show(scene, self.region_centres, self.scene.initial_placement)
         self._set_buttons()
+
+    def _positions_from_scene(self) -> None:
+        scene = self.scene
+        self.region_centres = {loc.name: np.array(loc.center, dtype=float) for loc in scene.locations}
+        self.object_positions = {
+            o.name: np.array([*scene.location(o.initial).center[:2], scene.table_top + o.size / 2]) for o in scene.objects
+        }
+        self.start_positions = {k: v.copy() for k, v in self.object_positions.items()}
 
     # ---- callbacks ------------------------------------------------------------------------------
     def _guard(self, fn: Callable) -> Callable:
@@ -197,6 +215,10 @@ class Studio:
         ui.show_trunk.on_update(g(lambda _: self._mark_dirty()))
         for cb in ui.primitives.values():
             cb.on_update(g(lambda _: self._mark_dirty()))
+        ui.formula.on_update(g(lambda _: self.formula_edited(ui.formula.value)))
+
+    def _wire_gizmos(self) -> None:
+        g = self._guard
         for name, gizmo in self.handles.object_gizmos.items():
             gizmo.on_update(g(functools.partial(self.drag_object, name)))
         for name, gizmo in self.handles.region_gizmos.items():
@@ -237,6 +259,83 @@ class Studio:
         d = self.download(kind)
         (client or self.server).send_file_download(d.filename, d.content)
 
+    def formula_edited(self, formula: str) -> None:
+        """Typing in the formula box: a formula that is no longer the chosen preset's makes the choice
+        Custom (and hides the preset's sentence)."""
+        preset = preset_by_title(self.scene, self.ui.preset.value)
+        if preset is not None and isinstance(formula, str) and formula.strip() != preset.formula:
+            self.ui.preset.value = CUSTOM
+            self.ui.sentence.content = CUSTOM_HINT
+
+    # ---- the scene ---------------------------------------------------------------------------------
+    def page_scene_data(self) -> dict:
+        """The scene as the page shows it: the draft with the dragged region centres, the objects'
+        start locations and the region shape in force (what Save scene writes)."""
+        placement = placement_of(self.scene, self.start_positions, self.region_centres)
+        self.draft.set_positions(self.region_centres, placement)
+        data = dict(self.draft.data)
+        data["regions"] = {**data.get("regions", {}), "shape": self.scene.region_shape}
+        return data
+
+    def replace_scene(self, scene: Scene) -> None:
+        """Show ``scene`` instead of the current one: a new world, no plan, no run."""
+        if self.machine.phase is Phase.PLANNING:
+            raise Refused("planning is running: wait for it or press Cancel before changing the scene")
+        if scene.robot is None or not scene.has_geometry:
+            raise Refused(f"scene {scene.name!r} has no geometry ([robot], [table], location centres): the studio needs them")
+        self._close_live()
+        self._last_trace = None
+        self.machine.fire(Event.SCENE)
+        self.plan, self.outcome, self.automata, self._svg = None, None, {}, None
+        robot_changed = meaning_of_robot(scene) != meaning_of_robot(self.scene)
+        self.scene = scene
+        if robot_changed:
+            self.robot = Jaco.from_scene(scene)
+            self.robot_view.robot = self.robot
+            self.stage._last_q = None
+        api = self.server.scene
+        with self.server.atomic():
+            remove_scene(self.handles)
+            self.handles = add_static_scene(api, scene)
+            add_gizmos(api, scene, self.handles, visible=bool(self.ui.drag_mode.value))
+            self.stage.handles = self.handles
+            self.stage.dragging.clear()
+            self.stage.clear_trail()
+            set_detailed_look(self.handles, bool(self.ui.detailed_look.value))
+        self._wire_gizmos()
+        self._positions_from_scene()
+        self.plots.clear()
+        ui = self.ui
+        ui.preset.options = preset_titles(scene)
+        first = scene.tasks[0] if scene.tasks else None
+        ui.preset.value = first.title if first else CUSTOM
+        ui.formula.value = first.formula if first else ""
+        ui.sentence.content = f"*{first.sentence}*" if first else CUSTOM_HINT
+        ui.propositions.content = fragments.propositions(scene.propositions)
+        ui.task_error.content = ""
+        ui.planning_text.content = ""
+        ui.plan_view.content = ""
+        ui.regions.value = scene.region_shape
+        ui.automaton.content = '<div data-studio="automaton" style="color:#666">Plan a task to see its automaton.</div>'
+        self._update_reach()
+        self._say_run("idle", f"scene {scene.name}: {len(scene.objects)} objects, {len(scene.locations)} locations; "
+                              "choose a task and press Plan")
+
+    def _update_reach(self, only: str | None = None) -> None:
+        """Decide which locations the arm serves (studio.reach) and mark the others in the view."""
+        names = [only] if only is not None else list(self.region_centres)
+        for name in names:
+            self.reach[name] = reach_of(self.scene, self.robot, name, self.region_centres[name])
+        for name in [n for n in self.reach if n not in self.region_centres]:
+            del self.reach[name]
+        for name in list(self._reach_marks):
+            if only is None or name == only:
+                self._reach_marks.pop(name)[0].remove()  # the outline; its label is a child
+        for name in names:
+            if not self.reach[name].ok:
+                self._reach_marks[name] = add_reach_mark(self.server.scene, self.scene, name, self.region_centres[name])
+        self.editor.show_reach(self.reach)
+
     def choose_preset(self, title: str) -> None:
         preset = preset_by_title(self.scene, title)
         if preset is None:
@@ -248,6 +347,8 @@ class Studio:
 
     def press_plan(self, from_current: bool = False) -> None:
         formula = self.ui.formula.value
+        if not self.scene.objects:
+            raise Refused("the scene has no objects: add objects and locations in the Scene tab")
         if not isinstance(formula, str) or not formula.strip():
             self.ui.task_error.content = fragments.task_error("", "the formula is empty", None, "pick a task or type a formula such as F meat.heat")
             return
@@ -502,6 +603,8 @@ class Studio:
             self._render_plan(None, 0)
             self._say_run("ready", f"{shape} regions: press Run or Step")
         self._mark_dirty()
+        self.editor.region_size.value = float(self.scene.region_size)
+        self._update_reach()
 
     def _run_report(self, live: LiveRun, report: StepReport) -> None:
         """From the simulation thread: queue the report; :meth:`pump` handles it (never block the
@@ -602,6 +705,8 @@ class Studio:
         if self.live is not None:
             self.live.move_region(name, centre)
         self.stage.redraw_trunk()
+        if getattr(event, "phase", "end") == "end":  # IK for the verdict once the region is let go
+            self._update_reach(only=name)
 
     # ---- the page ---------------------------------------------------------------------------------
     def _notify_all(self, text: str, colour: str = "yellow") -> None:

@@ -55,11 +55,33 @@ def notice(kind: str, text: str, studio_id: str = "notice") -> str:
     return f'<div data-studio="{studio_id}" data-kind="{kind}" style="{BOX};background:{bg};border:1px solid {border};color:{fg}">{html.escape(text)}</div>'
 
 
-def propositions(props_by_object: dict[str, list[str]]) -> str:
+INSERT_PROPOSITION = (
+    "const t=(this.closest('[role=tabpanel]')||document).querySelector('textarea');if(!t)return;"
+    "const p=this.dataset.prop,a=t.selectionStart??t.value.length,b=t.selectionEnd??a;"
+    "const v=t.value.slice(0,a)+p+t.value.slice(b);"
+    "Object.getOwnPropertyDescriptor(HTMLTextAreaElement.prototype,'value').set.call(t,v);"
+    "t.dispatchEvent(new Event('input',{bubbles:true}));t.focus();t.setSelectionRange(a+p.length,a+p.length);"
+)
+"""A proposition button's click: insert its ``data-prop`` at the formula box's cursor (through the
+native setter and an input event, so the page's own state sees the change)."""
+
+
+def propositions(scene_propositions) -> str:
+    """The scene's propositions as buttons, one row per object; a click inserts one at the cursor."""
+    by_object: dict[str, list[str]] = {}
+    for p in scene_propositions:
+        by_object.setdefault(p.split(".")[0], []).append(p)
+    if not by_object:
+        return '<div data-studio="propositions" style="font-size:0.85em;color:#666">The scene has no objects yet: add some in the Scene tab.</div>'
+    click = html.escape(INSERT_PROPOSITION, quote=True)
+    style = ("font:inherit;font-size:0.8em;font-family:monospace;padding:0 4px;margin:1px 2px 1px 0;border:1px solid #c5d9f5;"
+             "border-radius:4px;background:#eef4fd;cursor:pointer")
     rows = "".join(
-        f'<div><code style="font-size:0.85em">{html.escape(", ".join(ps))}</code></div>' for ps in props_by_object.values()
+        "<div>" + "".join(f'<button type="button" data-prop="{html.escape(p)}" style="{style}" onclick="{click}">{html.escape(p)}</button>'
+                          for p in ps) + "</div>"
+        for ps in by_object.values()
     )
-    return f'<div data-studio="propositions" style="font-size:0.85em;line-height:1.5">{rows}</div>'
+    return f'<div data-studio="propositions" style="line-height:1.5">{rows}</div>'
 
 
 def plan_view(summary: str, actions: list[ExecutedAction], current: int | None, done_upto: int, stats: str,

@@ -43,6 +43,7 @@ class Panels:
     sentence: viser.GuiMarkdownHandle
     formula: viser.GuiTextHandle
     task_error: viser.GuiHtmlHandle
+    propositions: viser.GuiHtmlHandle
     prune: viser.GuiCheckboxHandle
     plan: viser.GuiButtonHandle
     cancel: viser.GuiButtonHandle
@@ -72,6 +73,8 @@ class Panels:
     automaton: viser.GuiHtmlHandle
     plots_tab: object
     """The Plots tab (a ``GuiTabHandle``): :class:`studio.plots.LivePlots` fills it."""
+    scene_tab: object
+    """The Scene tab: :func:`studio.editor_panel.build_editor` fills it."""
 
 
 def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panels:
@@ -81,10 +84,6 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
     gui.main_panel.set_width(400)
     tabs = gui.add_tab_group()
 
-    by_object: dict[str, list[str]] = {}
-    for p in scene.propositions:
-        by_object.setdefault(p.split(".")[0], []).append(p)
-
     with tabs.add_tab("Task", viser.Icon.LIST_CHECK):
         first = scene.tasks[0] if scene.tasks else None
         preset = gui.add_dropdown("Task", preset_titles(scene), initial_value=first.title if first else CUSTOM)
@@ -92,14 +91,16 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
         formula = gui.add_text("Formula", first.formula if first else "", multiline=True,
                                hint="Spot LTL: F X U G R ! & | ->; propositions object.label")
         task_error = gui.add_html("")
-        with gui.add_folder("Propositions", expand_by_default=False):
-            gui.add_html(fragments.propositions(by_object))
+        with gui.add_folder("Propositions", expand_by_default=True):
+            propositions = gui.add_html(fragments.propositions(scene.propositions))
         prune = gui.add_checkbox("Prune automaton", False, hint="drop edges that need an object in two places at once (thesis §7.2)")
         plan = gui.add_button("Plan", icon=viser.Icon.ROUTE)
         cancel = gui.add_button("Cancel", icon=viser.Icon.X, color="red", visible=False)
         progress = gui.add_progress_bar(100.0, animated=True, visible=False)
         planning_text = gui.add_markdown("")
         plan_view = gui.add_html("")
+
+    scene_tab = tabs.add_tab("Scene", viser.Icon.BOX)
 
     with tabs.add_tab("Run", viser.Icon.PLAYER_PLAY):
         run = gui.add_button("Run", icon=viser.Icon.PLAYER_PLAY, color="green")
@@ -136,8 +137,8 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
     left.set_width(370)
 
     return Panels(
-        preset, sentence, formula, task_error, prune, plan, cancel, progress, planning_text, plan_view,
+        preset, sentence, formula, task_error, propositions, prune, plan, cancel, progress, planning_text, plan_view,
         run, pause, step, reset, speed_dd, run_status, replan, downloads,
         regions, show_trunk, show_trail, drag_mode, rich_lighting, detailed_look, prims,
-        show_pruned, automaton, plots_tab,
+        show_pruned, automaton, plots_tab, scene_tab,
     )

@@ -42,6 +42,8 @@ class Event(str, Enum):
     DONE = "done"
     FAIL = "fail"
     RESET = "reset"
+    SCENE = "scene"
+    """The scene changed (opened, edited, blank): the plan and the run are gone."""
 
 
 P, E = Phase, Event
@@ -79,6 +81,7 @@ TRANSITIONS: dict[tuple[Phase, Event], Phase] = {
     (P.SUCCEEDED, E.RESET): P.READY,
     (P.FAILED, E.RESET): P.READY,
     (P.IDLE, E.RESET): P.IDLE,
+    **{(p, E.SCENE): P.IDLE for p in Phase if p is not P.PLANNING},
 }
 
 WHY_NOT: dict[Event, str] = {
@@ -88,6 +91,7 @@ WHY_NOT: dict[Event, str] = {
     E.PAUSE: "nothing is running",
     E.CANCEL: "no planning is running",
     E.RESET: "planning is running; press Cancel first",
+    E.SCENE: "planning is running: wait for it or press Cancel before changing the scene",
 }
 
 MOVING = frozenset({P.RUNNING, P.STEPPING})

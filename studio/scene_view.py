@@ -162,3 +162,26 @@ def add_gizmos(api: viser.SceneApi, scene: Scene, handles: SceneHandles, visible
             visible=visible,
             depth_test=False,
         )
+
+
+OUT_OF_REACH = (220, 30, 30)
+
+
+def add_reach_mark(api: viser.SceneApi, scene: Scene, name: str, center: np.ndarray) -> list:
+    """A red outline round a region the arm cannot serve, with "✕ out of reach" over it."""
+    size = 2 * scene.region_size if scene.region_shape == "circle" else scene.region_size
+    pos = (float(center[0]), float(center[1]), region_top(scene) + 0.002)
+    return [
+        api.add_box(f"/world/reach/{name}", OUT_OF_REACH, (size + 0.03, size + 0.03, 0.004), position=pos, wireframe=True),
+        api.add_label(f"/world/reach/{name}/label", f"✕ {name}: out of reach", position=(0.0, 0.0, 0.03),
+                      anchor="bottom-center", font_screen_scale=0.9),
+    ]
+
+
+def remove_scene(handles: SceneHandles) -> None:
+    """Take every element :func:`add_static_scene` and :func:`add_gizmos` added off the page."""
+    for h in [*handles.boxes, *handles.regions.values(), *handles.objects.values(),  # labels go with their parents
+              *handles.object_gizmos.values(), *handles.region_gizmos.values()]:
+        h.remove()
+    if handles.grid is not None:
+        handles.grid.remove()

@@ -1,0 +1,140 @@
+"""Editing the scene in the page (studio.editor, studio.scene_edits): every edit validated like a
+scene file, a refused edit changes nothing and says why at its field, Save round-trips in meaning."""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+
+import numpy as np
+import pytest
+
+from core.scene import load_scene, scene_from_dict
+from core.scene_file import meaning
+from studio.editor import EditRefused, SceneDraft, blank_data
+from studio.run_state import Phase
+from studio.tasks import CUSTOM
+from test_studio_app import plan, server, studio  # noqa: F401 - fixtures
+
+
+@pytest.fixture
+def draft(scene):
+    return SceneDraft(scene.data)
+
+
+def test_edits_apply_whole_and_rename_the_presets(draft):
+    draft.set_object("meat", new_name="steak", colour="#aa0000")
+    assert draft.scene.object("steak").colour == "#aa0000" and "meat" not in draft.scene.object_names
+    assert draft.scene.task("Task 1").formula == "F(steak.heat & salad.pers & X F steak.pers)"
+    draft.set_location("heat", new_name="oven", label="heat")
+    draft.set_location("prep", new_name="board")
+    assert draft.scene.object("steak").initial == "board"  # objects follow a renamed location
+    draft.add_location("shelf", "shelf", (0.3, 0.55))
+    draft.set_object("pen", at="shelf")
+    assert draft.scene.initial_placement["pen"] == "shelf" and "pen.shelf" in draft.scene.propositions
+    draft.set_region_size("square", 0.18)
+    assert draft.scene.square_side == pytest.approx(0.18)
+
+
+@pytest.mark.parametrize(
+    "edit, field, words",
+    [
+        (lambda d: d.set_object("pen", at="prep"), "object.at", "already holds"),
+        (lambda d: d.set_object("pen", new_name="salad"), "object.name", "already an object"),
+        (lambda d: d.set_object("pen", new_name="2pen"), "object.name", "bad object name"),
+        (lambda d: d.set_object("pen", colour="red"), "object.colour", "#rrggbb"),
+        (lambda d: d.remove_object("salad"), "object.name", "preset 'Task 1'"),
+        (lambda d: d.set_location("heat", center=(3.0, 3.0)), "location.center", "off the table"),
+        (lambda d: d.set_location("heat", label="two words"), "location.label", "label name"),
+        (lambda d: d.set_location("heat", new_name="inter"), "location.name", "inter"),
+        (lambda d: d.remove_location("prep"), "location.name", "move or remove it first"),
+        (lambda d: d.set_region_size("square", 0.1), "regions.size", "no room"),
+        (lambda d: d.add_location("heat", center=(0.3, 0.5)), "location.name", "already a location"),
+        (lambda d: d.add_location("shelf", center=(0.3, 0.7)), "location.center", "off the table"),
+    ],
+)
+def test_a_refused_edit_says_why_and_changes_nothing(draft, edit, field, words):
+    before = copy.deepcopy(draft.data)
+    with pytest.raises(EditRefused) as e:
+        edit(draft)
+    assert e.value.field == field and words in str(e.value)
+    assert draft.data == before and meaning(draft.scene) == meaning(scene_from_dict(before, allow_empty=True))
+
+
+def test_blank_scene_keeps_robot_and_table_only(scene):
+    d = SceneDraft(blank_data(scene))
+    assert d.scene.objects == () and d.scene.locations == () and d.scene.tasks == () and d.scene.walls == ()
+    assert d.scene.robot is not None and d.scene.table is not None
+
+
+def test_build_save_and_reload_a_scene_from_blank(studio, tmp_path):
+    edits, ui = studio.edits, studio.editor
+    edits._edit(edits.new_blank)
+    assert studio.scene.objects == () and studio.machine.phase is Phase.IDLE
+    assert "no objects" in studio.ui.propositions.content
+    studio.commands["plan"]()  # refused, said in the page
+    assert "no objects" in studio.ui.run_status.content
+    for _ in range(3):
+        edits._edit(edits.add_location)
+    assert len(studio.scene.locations) == 3 and all(v.ok for v in studio.reach.values())
+    # rename and relabel the first location from the fields
+    ui.location.value = studio.scene.location_names[0]
+    ui.location_name.value, ui.location_label.value = "shelf", "shelf"
+    edits._edit(edits.apply_location)
+    ui.location.value = studio.scene.location_names[1]
+    ui.location_name.value, ui.location_label.value = "pers", "pers"
+    edits._edit(edits.apply_location)
+    edits._edit(edits.add_object)
+    edits._edit(edits.add_object)
+    ui.object.value = studio.scene.object_names[0]
+    ui.object_name.value, ui.object_colour.value, ui.object_at.value = "book", "#1f5bd6", "shelf"
+    edits._edit(edits.apply_object)
+    assert studio.scene.initial_placement["book"] == "shelf"
+    # a refused edit is shown next to its field and nothing changes
+    ui.object_name.value = "no good"
+    edits._edit(edits.apply_object)
+    assert 'data-field="object.name"' in ui.errors["object"].content and "book" in studio.scene.object_names
+
+    sent = []
+    studio.server.send_file_download = lambda name, content, **kw: sent.append((name, content))
+    edits.save(None)
+    name, content = sent[0]
+    assert name.endswith(".toml")
+    path = tmp_path / name
+    path.write_bytes(content)
+    back = load_scene(path)
+    assert meaning(back) == meaning(scene_from_dict(tomllib.loads(content.decode())))
+    want = meaning(studio.scene)
+    assert {k: v for k, v in meaning(back).items() if k != "name"} == {k: v for k, v in want.items() if k != "name"}
+    plan(studio, "F(book.pers)")
+    assert studio.plan is not None and studio.plan.transfers[-1].object == "book" and studio.plan.transfers[-1].dst == "pers"
+
+
+def test_out_of_reach_location_is_marked_before_planning(studio):
+    ui, edits = studio.editor, studio.edits
+    ui.location.value = "pen"
+    ui.location_center.value = (0.75, -0.5)
+    edits._edit(edits.apply_location)
+    assert not studio.reach["pen"].ok and "pen" in studio._reach_marks
+    assert 'data-out-of-reach="pen"' in ui.reach.content and 'data-out="1"' in ui.reach.content
+    ui.location_center.value = (0.289, -0.345)
+    edits._edit(edits.apply_location)
+    assert studio.reach["pen"].ok and "pen" not in studio._reach_marks and 'data-out="0"' in ui.reach.content
+
+
+def test_editing_the_formula_makes_the_choice_custom(studio):
+    studio.choose_preset("Task 2")
+    studio.ui.preset.value = "Task 2"
+    studio.formula_edited(studio.ui.formula.value)  # unchanged: still the preset
+    assert studio.ui.preset.value == "Task 2"
+    studio.formula_edited(studio.ui.formula.value + " & F pen.pen")
+    assert studio.ui.preset.value == CUSTOM and "Type a co-safe" in studio.ui.sentence.content
+
+
+def test_opening_a_scene_file_from_the_page(studio):
+    studio.edits._edit(studio.edits.new_blank)
+    studio.editor.scene_file.value = "assistive"
+    studio.edits._edit(studio.edits.open_file)
+    assert studio.scene.object_names == ("meat", "salad", "book", "pen")
+    assert list(studio.ui.preset.options)[:4] == ["Task 1", "Task 2", "Task 3", "Task 4"]
+    assert np.allclose(studio.handles.objects["meat"].position[:2], studio.scene.location("prep").center[:2])
