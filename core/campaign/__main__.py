@@ -19,6 +19,7 @@ import re
 import sys
 from pathlib import Path
 
+from core.actions import RELAX_LEVELS
 from core.campaign.campaign import comparable, only_run, run_campaign, write_report
 from core.campaign.engines import EngineError, LocalEngine, RayEngine, import_ray
 from core.campaign.results import CampaignDirError
@@ -27,6 +28,7 @@ from core.campaign.tasks import GenerationError, RandomTasks, TaskFileError, rea
 from core.campaign.variants import VariantError
 from core.cli import EXIT_BAD_INPUT, EXIT_OK, Parser
 from core.executor import ExecutionConfig
+from core.params import ControllerParams
 from core.scene import REGION_SHAPES, SceneError, load_scene, resolve_scene_path
 
 EXIT_INTERRUPTED = 130
@@ -68,6 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-budget", type=float, default=10.0, metavar="SECONDS", help="planning time budget per run (default: 10)")
     p.add_argument("--action-time-limit", type=float, default=ExecutionConfig.action_time_limit, metavar="SECONDS",
                    help=f"simulated seconds each action may take (default: {ExecutionConfig.action_time_limit:g})")
+    p.add_argument("--relax", choices=RELAX_LEVELS, default=ControllerParams.relax,
+                   help=f"relax level of the controller, as in core.run (default: {ControllerParams.relax})")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     return p
 
@@ -127,6 +131,7 @@ def spec_from_args(args) -> CampaignSpec:
         random=None if args.tasks else RandomTasks(args.depth, lo, hi),
         time_budget=args.time_budget,
         action_time_limit=args.action_time_limit,
+        relax=args.relax,
         crash=_crash(),
     )
     spec.setup(args.only or 0)  # the variant rules and task options can be met at all

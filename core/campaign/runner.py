@@ -55,7 +55,7 @@ def run_one(spec: CampaignSpec, index: int, trace_path=None, stdout_guard=quiet_
         raise RuntimeError(f"injected crash in run {index}")
     config = replace(ExecutionConfig(), action_time_limit=spec.action_time_limit)
     with stdout_guard():
-        planning, execution = run(setup.scene, setup.formula, time_budget=spec.time_budget, config=config)
+        planning, execution = run(setup.scene, setup.formula, time_budget=spec.time_budget, config=config, relax=spec.relax)
     report = report_json(setup.scene, planning, execution, 0.0)
     failure = report["failure"]
     row = {

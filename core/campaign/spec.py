@@ -17,6 +17,7 @@ import numpy as np
 
 from core.campaign.tasks import RandomTasks, random_task
 from core.campaign.variants import Variant, draw_variant
+from core.params import ControllerParams
 from core.scene import Scene, scene_from_dict
 
 VARIANT_STREAM, TASK_STREAM = 0, 1
@@ -53,6 +54,7 @@ class CampaignSpec:
     random: RandomTasks | None = None
     time_budget: float = 10.0
     action_time_limit: float = 30.0
+    relax: str = ControllerParams.relax
     crash: tuple[int, str] | None = field(default=None, compare=False)
     """Fault injection for tests: (index, "exit" | "raise") makes that run kill or fail its worker."""
 
