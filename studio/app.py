@@ -257,7 +257,7 @@ class Studio:
     def send_download(self, kind: str, client) -> None:
         """Send one download to the tab that asked for it."""
         d = self.download(kind)
-        (client or self.server).send_file_download(d.filename, d.content)
+        (client or self.server).send_file_download(d.filename, d.content, save_immediately=True)
 
     def formula_edited(self, formula: str) -> None:
         """Typing in the formula box: a formula that is no longer the chosen preset's makes the choice

@@ -90,7 +90,7 @@ class SceneEdits:
             return
         self.ui.say(None, "")
         d = downloads.scene_download(data, self.studio.scene.name)
-        (client or self.studio.server).send_file_download(d.filename, d.content)
+        (client or self.studio.server).send_file_download(d.filename, d.content, save_immediately=True)
 
     # ---- objects -----------------------------------------------------------------------------
     def apply_object(self) -> None:

@@ -168,14 +168,15 @@ OUT_OF_REACH = (220, 30, 30)
 
 
 def add_reach_mark(api: viser.SceneApi, scene: Scene, name: str, center: np.ndarray) -> list:
-    """A red outline round a region the arm cannot serve, with "✕ out of reach" over it."""
+    """A translucent red plate over a region the arm cannot serve, with "✕ out of reach" over it
+    (the label is a child of the plate: removing the plate removes both)."""
     size = 2 * scene.region_size if scene.region_shape == "circle" else scene.region_size
-    pos = (float(center[0]), float(center[1]), region_top(scene) + 0.002)
-    return [
-        api.add_box(f"/world/reach/{name}", OUT_OF_REACH, (size + 0.03, size + 0.03, 0.004), position=pos, wireframe=True),
-        api.add_label(f"/world/reach/{name}/label", f"✕ {name}: out of reach", position=(0.0, 0.0, 0.03),
-                      anchor="bottom-center", font_screen_scale=0.9),
-    ]
+    pos = (float(center[0]), float(center[1]), region_top(scene) + 0.003)
+    plate = api.add_box(f"/world/reach/{name}", OUT_OF_REACH, (size + 0.03, size + 0.03, 0.004), position=pos, opacity=0.6,
+                        material=FAST_MATERIAL)
+    label = api.add_label(f"/world/reach/{name}/label", f"✕ {name}: out of reach", position=(0.0, 0.0, 0.03),
+                          anchor="bottom-center", font_screen_scale=0.9)
+    return [plate, label]
 
 
 def remove_scene(handles: SceneHandles) -> None:
