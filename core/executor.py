@@ -52,6 +52,9 @@ FAILURE_REASONS = {
     "grasp_failed": "the fingers closed without holding the object",
     "grasp_lost": "the object slipped from the grasp",
     "setup_error": "the action could not be set up",
+    "violated": "the task can no longer be satisfied",
+    "replan_limit": "too many replans",
+    "no_plan": "no plan from the observed state",
 }
 
 UPRIGHT_TOLERANCE = math.radians(10.0)
@@ -139,6 +142,10 @@ class ExecutionResult:
     trace: Trace | None = None
     final_objects: dict = field(default_factory=dict)
     regions: dict = field(default_factory=dict)
+    replans: list = field(default_factory=list)
+    """Replans of the task loop (:class:`core.taskloop.TaskLoop`); empty for a plain executor."""
+    observed: list = field(default_factory=list)
+    """Observed placements at the start and at each change (task loop)."""
 
     @property
     def min_signed_distance(self) -> dict[str, float]:
@@ -285,6 +292,19 @@ class Executor:
             self.inter = np.asarray(center, dtype=float).reshape(3).copy()
         else:
             self.world.move_region(name, center)
+
+    def splice(self, actions: Sequence[ExecutedAction]) -> None:
+        """Replace the actions not yet done by ``actions`` (a new plan). The current action, if it
+        has begun, is cut short: its record says ``aborted`` and the arm stops where it is."""
+        if self._started and self.records and self.records[-1].status == "running":
+            rec = self.records[-1]
+            rec.end, rec.status, rec.message = self.world.time, "aborted", "cut short by a replan"
+            self.index += 1
+            self.world.sync_reference()
+        self._started = False
+        self.actions = self.actions[: self.index] + list(actions)
+        if self.trace is not None:
+            self.trace.meta["actions"] = [a.to_json() for a in self.actions]
 
     # ---- stepping --------------------------------------------------------------------------------
     def step(self) -> StepReport:

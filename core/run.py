@@ -1,13 +1,18 @@
 """Command line: plan a task and execute it headless in MuJoCo.
 
-    python -m core.run --scene assistive [--regions square|circle] [--relax place|all] [--json] [--trace FILE] FORMULA
+    python -m core.run --scene assistive [--regions square|circle] [--relax place|all] [--json] [--trace FILE]
+                       [--disturb T:OBJECT:WHERE ...] FORMULA
 
-Plans with :func:`core.planner.plan_task`, then runs the plan's actions in closed loop
-(:class:`core.executor.Executor`). ``--json`` prints one object::
+Plans with :func:`core.planner.plan_task`, then runs the plan's actions in closed loop with the task
+loop (:class:`core.taskloop.TaskLoop`: observe, compare, replan). ``--disturb T:OBJECT:WHERE``
+(repeatable) is a person who, at simulated time T seconds, puts OBJECT down upright at WHERE (a
+location's centre, or a point ``X,Y`` of the table), taking it out of the gripper if it is held.
+``--json`` prints one object::
 
-    {"satisfiable", "executed", "failure", "final_objects": {name: {"position", "location"}},
+    {"satisfiable", "executed", "failure", "final_objects": {name: {"position", "location", "tilt_deg"}},
      "regions": {location: {"label", "center", "shape", "size"}}, "min_signed_distance": {constraint: m},
-     "sim_seconds", "wall_seconds", "relax", ...}
+     "replans": [{"time", "cause", "placement", "automaton_state", "transfers", "seconds"}],
+     "observed": [{"time", "placement": {object: location | null}}], "sim_seconds", "wall_seconds", "relax", ...}
 
 ``--trace FILE`` (``.npz`` or ``.jsonl``) saves the per-step trace for ``python -m core.report``.
 
@@ -37,11 +42,12 @@ from core.cli import (
 )
 from core.actions import RELAX_LEVELS
 from core.controller import MotionController
-from core.executor import ExecutionConfig, Executor
+from core.executor import ExecutionConfig
 from core.ltl import TaskError
 from core.params import ControllerParams
 from core.planner import plan_task
 from core.scene import REGION_SHAPES, SceneError, load_scene
+from core.taskloop import Disturbance, DisturbanceError, TaskLoop
 from core.trace import FORMATS, TraceError, unit_of
 
 
@@ -62,6 +68,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--trace", metavar="FILE", default=None, help="save the per-step trace (.npz or .jsonl)")
     p.add_argument("--prune", action="store_true", help="prune impossible automaton edges before planning (§7.2)")
     p.add_argument("--time-budget", type=float, default=10.0, metavar="SECONDS", help="planning time budget (default: 10)")
+    p.add_argument(
+        "--disturb", action="append", default=[], metavar="T:OBJECT:WHERE",
+        help="at simulated time T s a person puts OBJECT at WHERE (a location, or X,Y on the table); repeatable",
+    )
     p.add_argument(
         "--action-time-limit", type=float, default=ExecutionConfig.action_time_limit, metavar="SECONDS",
         help=f"simulated seconds each action may take (default: {ExecutionConfig.action_time_limit:g})",
@@ -92,15 +102,17 @@ def quiet_stdout():
 
 
 def run(scene, formula: str, prune: bool = False, time_budget: float = 10.0, config: ExecutionConfig = ExecutionConfig(),
-        relax: str = ControllerParams.relax):
-    """Plan ``formula`` in ``scene`` and execute the plan at relax level ``relax``; returns (planning
-    result, execution result or None)."""
+        relax: str = ControllerParams.relax, disturbances=(), loop=None):
+    """Plan ``formula`` in ``scene`` and execute the plan at relax level ``relax`` with the task loop;
+    returns (planning result, execution result or None); the execution result carries ``replans``
+    and ``observed``."""
     result = plan_task(scene, formula, prune=prune, time_budget=time_budget)
     if result.plan is None:
         return result, None
     controller = MotionController(scene, params=ControllerParams(relax=relax))
-    executor = Executor(scene, result.plan.actions, controller=controller, config=config,
-                        meta={"formula": formula, "relax": relax})
+    kw = {} if loop is None else {"loop": loop}
+    executor = TaskLoop(scene, result, disturbances, controller=controller, config=config, prune=prune,
+                        meta={"relax": relax}, **kw)
     return result, executor.run()
 
 
@@ -140,6 +152,8 @@ def report_json(scene, planning, execution, wall_seconds: float) -> dict:
     out["min_signed_distance"] = execution.min_signed_distance
     out["sim_seconds"] = execution.sim_seconds
     out["execution_wall_seconds"] = execution.wall_seconds
+    out["replans"] = execution.replans
+    out["observed"] = execution.observed
     return out
 
 
@@ -151,7 +165,10 @@ def _readable(report: dict) -> str:
     lines.append(f"plan:     {len(report['transfers'])} transfers, {report['actions']} actions")
     for i, t in enumerate(report["transfers"], 1):
         lines.append(f"  {i}. {t['object']}: {t['from']} -> {t['to']}")
-    status = "ran to the end" if report["executed"] else "FAILED"
+    for r in report.get("replans", []):
+        moved = ", ".join(f"{t['object']} {t['from']} -> {t['to']}" for t in r["transfers"]) or "nothing to move"
+        lines.append(f"  t={r['time']:.2f} s: {r['cause']}: replanned ({r['seconds'] * 1000:.1f} ms): {moved}")
+    status = "task done" if report["executed"] else "FAILED"
     lines.append(
         f"executed: {status}: {report['actions_executed']}/{report['actions']} actions, "
         f"{report['sim_seconds']:.1f} s simulated in {report['wall_seconds']:.1f} s"
@@ -185,12 +202,16 @@ def main(argv: list[str] | None = None) -> int:
                   "(python -m core.plan) but not executed", file=sys.stderr)
             return EXIT_BAD_INPUT
         config = replace(ExecutionConfig(), action_time_limit=args.action_time_limit)
+        disturbances = [Disturbance.parse(d, scene) for d in args.disturb]
         with quiet_stdout():
-            planning, execution = run(scene, args.formula, args.prune, args.time_budget, config, args.relax)
+            planning, execution = run(scene, args.formula, args.prune, args.time_budget, config, args.relax, disturbances)
     except TaskError as e:
         return report_task_error(e, args.formula)
     except SceneError as e:
         print(f"error: invalid scene: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except DisturbanceError as e:
+        print(f"error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     report = report_json(scene, planning, execution, time.perf_counter() - t0)
     report["relax"] = args.relax

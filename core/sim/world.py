@@ -475,6 +475,11 @@ class SimWorld:
         self.data.qvel[d : d + 6] = 0.0
         mujoco.mj_forward(self.model, self.data)
 
+    def object_speed(self, name: str) -> float:
+        """Linear speed (m/s) of cuboid ``name``."""
+        d = self._ids.object_dof[self._check_object(name)]
+        return float(np.linalg.norm(self.data.qvel[d : d + 3]))
+
     def move_region(self, name: str, center) -> None:
         """Move region ``name`` (its centre on the table, x y [z]); the controller reads it each step."""
         if name not in self.region_centers:

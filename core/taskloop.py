@@ -1,0 +1,442 @@
+"""The task loop: observe the abstract state from physics, compare it with the plan, replan.
+
+The thesis adapts at the motion level only (§7.2: the scene is static unless tracked). Here the
+executor also closes the loop at the task level. Every control period :class:`Observer` reads, for
+each object, the region whose area holds it at rest on the table, ``None`` while the gripper holds
+it, or :data:`~core.abstraction.LOOSE` when it rests outside every region (debounced: a value counts
+once it has held for :attr:`LoopConfig.settle_seconds` with the object at rest).
+
+:class:`TaskLoop` is an :class:`~core.executor.Executor` that follows the automaton along the
+plan's run (``Plan.action_nodes``) as long as the observation is what the plan expects. When it
+departs — a person moved an object, a grasp was lost, a place ended outside its region, an object
+was knocked out — the loop lets a gripper action (grasp, place) finish, cuts the current motion
+short (a held object is never put down: the new plan starts by lifting it to ``inter``), and the
+automaton reads the observed placement's letter. Then, by the state it reaches:
+
+* a goal state: the task is done (a person may finish it);
+* a state from which no goal can be reached (or the rejecting sink): the run stops with reason
+  ``violated``, naming the change that made the task impossible;
+* otherwise it replans from the observed state (:func:`core.planner.plan_task` with ``placement``,
+  ``held`` and ``automaton_state``) and goes on; more than :attr:`LoopConfig.replan_limit` replans
+  stop the run with ``replan_limit``.
+
+The word the automaton has read (``TaskLoop.word``) is the plan's word while the plan is followed,
+and one letter per observed change otherwise; ``TaskLoop.observed`` lists the observed placement at
+the start and at each change; ``TaskLoop.replans`` records each replan.
+
+A :class:`Disturbance` is a scripted person: at simulated time ``time`` it puts ``object`` down
+upright at a location's centre or at a point of the table, taking it out of the gripper if held.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from core.abstraction import LOOSE
+from core.executor import ExecutionConfig, ExecutionResult, Executor, StepReport, region_of
+from core.ltl import Automaton
+from core.planner import PlanResult, plan_task
+from core.scene import INTER, Scene
+from core.steps import ActionKind
+
+UNSETTLED = "unsettled"
+"""Raw observation of an object in motion (or in the air) that the gripper does not hold."""
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """Task-loop settings (ours)."""
+
+    settle_seconds: float = 0.15
+    """An observed placement counts once it has held this long, the object at rest."""
+    rest_speed: float = 0.02
+    """Linear speed (m/s) below which an object is at rest."""
+    replan_limit: int = 10
+    """Most replans in one run before it stops with ``replan_limit``."""
+    replan_budget: float = 2.0
+    """Planning time budget (s) of one replan."""
+    verify_seconds: float = 1.0
+    """After the last action, how long to wait for the objects to settle before judging the end."""
+
+
+class DisturbanceError(ValueError):
+    """A malformed disturbance (``T:OBJECT:WHERE``)."""
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """A person moves ``object`` at simulated time ``time`` to ``where``: a location name (its
+    region's centre) or an (x, y) point on the table; the object is set down upright."""
+
+    time: float
+    object: str
+    where: str | tuple[float, float]
+
+    def __str__(self) -> str:
+        where = self.where if isinstance(self.where, str) else f"({self.where[0]:.2f}, {self.where[1]:.2f})"
+        return f"t={self.time:g} s: the {self.object} to {where}"
+
+    def point(self, scene: Scene, world) -> np.ndarray:
+        if isinstance(self.where, str):
+            xy = np.asarray(world.region_centers[self.where][:2], dtype=float)
+        else:
+            xy = np.asarray(self.where, dtype=float)
+        return np.array([xy[0], xy[1], scene.table_top + scene.object_size / 2.0 + 1e-4])
+
+    @classmethod
+    def parse(cls, text: str, scene: Scene) -> "Disturbance":
+        """``T:OBJECT:WHERE`` with WHERE a location name or ``X,Y`` (metres, on the table)."""
+        parts = str(text).split(":")
+        if len(parts) != 3:
+            raise DisturbanceError(f"--disturb {text!r}: write T:OBJECT:WHERE, e.g. 4.5:salad:pers2 or 4.5:salad:0.30,0.10")
+        t_text, obj, where = (p.strip() for p in parts)
+        try:
+            t = float(t_text)
+        except ValueError:
+            raise DisturbanceError(f"--disturb {text!r}: the time {t_text!r} is not a number of seconds") from None
+        if not math.isfinite(t) or t < 0:
+            raise DisturbanceError(f"--disturb {text!r}: the time must be a finite number of seconds >= 0")
+        if obj not in scene.object_names:
+            raise DisturbanceError(f"--disturb {text!r}: no object {obj!r}; valid: {', '.join(scene.object_names)}")
+        if where in scene.location_names:
+            return cls(t, obj, where)
+        if "," in where:
+            try:
+                x, y = (float(v) for v in where.split(","))
+            except ValueError:
+                raise DisturbanceError(f"--disturb {text!r}: {where!r} is not a point X,Y") from None
+            lo, hi = _table_extent(scene)
+            if not (math.isfinite(x) and math.isfinite(y)) or not (lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1]):
+                raise DisturbanceError(
+                    f"--disturb {text!r}: the point ({x:g}, {y:g}) is not on the table, whose free top is "
+                    f"x {lo[0]:.2f}..{hi[0]:.2f}, y {lo[1]:.2f}..{hi[1]:.2f}"
+                )
+            return cls(t, obj, (x, y))
+        raise DisturbanceError(
+            f"--disturb {text!r}: {where!r} is neither a location ({', '.join(scene.location_names)}) nor a point X,Y"
+        )
+
+
+def _table_extent(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+    """Where an object's centre may be set down on the table (half a side in from its edges)."""
+    t = scene.table
+    half = np.asarray(t.size[:2]) / 2.0 - scene.object_size / 2.0
+    return np.asarray(t.center[:2]) - half, np.asarray(t.center[:2]) + half
+
+
+class Observer:
+    """The abstract state read from MuJoCo, debounced (see the module doc)."""
+
+    def __init__(self, scene: Scene, world, config: LoopConfig):
+        self.scene, self.world, self.config = scene, world, config
+        self.stable: dict[str, str | None] = {}
+        self._raw: dict[str, tuple[str | None, float]] = {}
+
+    def raw(self, name: str, held: str | None) -> str | None:
+        if name == held:
+            return None
+        if self.world.object_speed(name) > self.config.rest_speed:
+            return UNSETTLED
+        loc = region_of(self.scene, self.world, name)
+        return loc if loc is not None else LOOSE  # at rest outside every region (or tipped over)
+
+    def reset(self, held: str | None) -> dict[str, str | None]:
+        t = self.world.time
+        self.stable = {n: self.raw(n, held) for n in self.scene.object_names}
+        for n, v in self.stable.items():
+            if v == UNSETTLED:
+                self.stable[n] = LOOSE
+        self._raw = {n: (v, t) for n, v in self.stable.items()}
+        return dict(self.stable)
+
+    def update(self, held: str | None) -> bool:
+        """Read every object now; True when the stable placement changed."""
+        t, changed = self.world.time, False
+        for n in self.scene.object_names:
+            v = self.raw(n, held)
+            last, since = self._raw.get(n, (None, t))
+            if v != last:
+                self._raw[n] = (v, t)
+                since = t
+            if v == UNSETTLED or v == self.stable.get(n):
+                continue
+            if v is None or t - since >= self.config.settle_seconds:  # taking hold counts at once
+                self.stable[n] = v
+                changed = True
+        return changed
+
+    @property
+    def settled(self) -> bool:
+        """Every object's reading is its stable value: nothing is moving or about to count."""
+        return all(self._raw[n][0] == v for n, v in self.stable.items())
+
+
+def _where(loc: str | None) -> str:
+    return {None: "the gripper", LOOSE: "a spot outside every region"}.get(loc, loc)
+
+
+class TaskLoop(Executor):
+    """An executor that observes, compares and replans (see the module doc)."""
+
+    def __init__(
+        self,
+        scene: Scene,
+        planning: PlanResult,
+        disturbances: Sequence[Disturbance] = (),
+        loop: LoopConfig = LoopConfig(),
+        config: ExecutionConfig = ExecutionConfig(),
+        prune: bool = False,
+        **kw,
+    ):
+        if planning.plan is None:
+            raise ValueError(f"no plan to execute: {planning.reason}")
+        meta = {"formula": planning.formula, **kw.pop("meta", {})}
+        super().__init__(scene, planning.plan.actions, config=config, meta=meta, **kw)
+        self.formula = planning.formula
+        self.automaton: Automaton = planning.automaton
+        self.loop = loop
+        self.prune = prune
+        self.people = sorted(disturbances, key=lambda d: d.time)
+        self._applied = 0
+        self.plan = planning.plan
+        self._offset = 0  # index in self.actions of the current plan's first action
+        self._node = 0  # plan node the automaton has followed up to
+        self.z: int | None = self.plan.dfa_run[0]
+        self.word: list[frozenset[str]] = [self._plan_letter(0)]
+        self.replans: list[dict] = []
+        self.observer = Observer(scene, self.world, loop)
+        self.observed: list[dict] = [{"time": self.world.time, "placement": self._public(self.observer.reset(None))}]
+        self.outcome: str | None = None  # "done" once the goal is reached
+        self._verify_since: float | None = None
+        self.messages: list[str] = []
+
+    # ---- state -----------------------------------------------------------------------------------
+    @property
+    def state(self) -> str:
+        if self.failure is not None:
+            return "failed"
+        if self.outcome == "done":
+            return "done"
+        return "running" if self._started or self.records or self.index >= len(self.actions) else "ready"
+
+    @property
+    def action(self):
+        return self.actions[self.index] if self.index < len(self.actions) and self.outcome is None else None
+
+    def result(self) -> ExecutionResult:
+        res = super().result()
+        res.executed = self.failure is None and self.outcome == "done"
+        res.replans, res.observed = list(self.replans), list(self.observed)
+        res.final_objects = {
+            name: {**where, "tilt_deg": self._tilt(name)} for name, where in res.final_objects.items()
+        }
+        return res
+
+    def _tilt(self, name: str) -> float:
+        R = self.world.object_rotation(name)
+        return math.degrees(math.acos(max(-1.0, min(1.0, float(R[2, 2])))))
+
+    # ---- stepping --------------------------------------------------------------------------------
+    def step(self) -> StepReport:
+        if self.failure is not None:
+            return StepReport("failed", str(self.failure), self.failure.action_index)
+        if self.outcome == "done":
+            return StepReport("done", "the task is done", None)
+        t0 = _time.perf_counter()
+        try:
+            self._people()
+            if self.index >= len(self.actions):
+                report = self._verify()
+            else:
+                report = self._step()
+                if report.status == "failed" and self.failure.reason in ("grasp_lost", "grasp_failed"):
+                    report = self._lost_grasp()
+                elif report.status in ("action_done", "done"):
+                    self._follow_plan()
+                    report = StepReport("action_done", report.message, report.action_index)
+            if self.failure is None and self.outcome is None:
+                report = self._compare() or report
+        finally:
+            self._wall += _time.perf_counter() - t0
+        return report
+
+    def run(self) -> ExecutionResult:
+        while self.step().status in ("running", "action_done"):
+            pass
+        return self.result()
+
+    def _people(self) -> None:
+        while self._applied < len(self.people) and self.people[self._applied].time <= self.world.time + 1e-9:
+            d = self.people[self._applied]
+            self._applied += 1
+            self.world.move_object(d.object, d.point(self.scene, self.world), [1.0, 0.0, 0.0, 0.0])
+            if self.trace is not None:
+                self.trace.mark(self.world.time, "disturbance", d.object, self.index)
+
+    def _verify(self) -> StepReport:
+        """All actions done: hold still until the objects settle, then the end is judged."""
+        if self._verify_since is None:
+            self._verify_since = self.world.time
+        self._sample({})
+        self.world.control_step(np.zeros(6))
+        if self.observer.settled and self.observer.stable == self._expected():
+            if self.automaton_done():
+                self.outcome = "done"
+                return StepReport("done", "the task is done", None)
+        if self.world.time - self._verify_since > self.loop.verify_seconds:
+            if self.automaton_done():
+                self.outcome = "done"
+                return StepReport("done", "the task is done", None)
+            # the plan ended but the automaton is not in a goal state: the observation decides
+            return self._deviation(force=True) or StepReport("running", "", None)
+        return StepReport("running", "", None)
+
+    def automaton_done(self) -> bool:
+        return self.z in self.automaton.goal
+
+    def _plan_letter(self, node: int) -> frozenset[str]:
+        placement = self.plan.nodes[node].placement
+        return self._letter_of({o: (None if loc == INTER else loc) for o, loc in placement.items()})
+
+    def _letter_of(self, placement: dict[str, str | None]) -> frozenset[str]:
+        props = set(self.automaton.propositions)
+        out = set()
+        for o, loc in placement.items():
+            if loc in (None, LOOSE, UNSETTLED) or str(loc).startswith(LOOSE):
+                continue
+            p = f"{o}.{self.scene.label_of(loc)}"
+            if p in props:
+                out.add(p)
+        return frozenset(out)
+
+    def _follow_plan(self) -> None:
+        """An action of the current plan is done: the automaton follows the plan's run to its node."""
+        k = self.index - 1 - self._offset
+        target = self.plan.action_nodes[k] if self.index < len(self.actions) else len(self.plan.nodes) - 1
+        for node in range(self._node + 1, target + 1):
+            self.word.append(self._plan_letter(node))
+        if target > self._node:
+            self._node = target
+            self.z = self.plan.dfa_run[target]
+
+    def _expected(self) -> dict[str, str | None]:
+        return {o: (None if loc == INTER else loc) for o, loc in self.placement.items()}
+
+    def _public(self, placement: dict[str, str | None]) -> dict[str, str | None]:
+        return {o: (None if loc in (None, LOOSE) else loc) for o, loc in placement.items()}
+
+    def _compare(self) -> StepReport | None:
+        if self.observer.update(self.held):
+            self.observed.append({"time": self.world.time, "placement": self._public(self.observer.stable)})
+        return self._deviation()
+
+    def _deviation(self, force: bool = False) -> StepReport | None:
+        expected, seen = self._expected(), self.observer.stable
+        busy = None
+        if self.index < len(self.actions) and self._started and self.actions[self.index].kind.is_gripper:
+            busy = self.actions[self.index].object  # its grasp or place is under way: let it finish
+        changed = [o for o in self.scene.object_names if seen[o] != expected[o] and o != busy]
+        if not changed and not force:
+            return None
+        if busy is not None or not self.observer.settled:
+            return None  # finish the gripper action / wait until everything rests
+        cause = "; ".join(self._cause(o, expected[o], seen[o]) for o in changed) or "the plan ended before the task was done"
+        return self._replan(cause)
+
+    def _cause(self, obj: str, expected: str | None, seen: str | None) -> str:
+        if expected is None:
+            return f"the {obj} left the gripper and came to rest at {_where(seen)}"
+        if seen == LOOSE:
+            return f"the {obj} was moved from {_where(expected)} to a spot outside every region"
+        return f"the {obj} was moved from {_where(expected)} to {_where(seen)} by hand"
+
+    def _lost_grasp(self) -> StepReport:
+        """A grasp failed or was lost (a person took the object, it slipped): open the hand and let
+        the observation decide what happens next."""
+        obj = self.held or self.actions[self.index].object
+        self.failure = None
+        rec = self.records[-1] if self.records else None
+        if rec is not None:
+            rec.status = "aborted"
+        self.held = None
+        self._grip_rel = None
+        self.world.set_gripper(False)
+        self.world.sync_reference()
+        self._started = False
+        self.index = min(self.index + 1, len(self.actions))
+        self.placement[obj] = INTER  # expected in the hand: where it comes to rest is the change
+        # everything after the lost action belongs to a plan that no longer holds
+        self.actions = self.actions[: self.index]
+        return StepReport("running", f"the {obj} left the gripper", None)
+
+    def _replan(self, cause: str) -> StepReport:
+        seen = dict(self.observer.stable)
+        self.splice([])
+        # what the person did: the automaton reads the observed letter
+        letter = self._letter_of(seen)
+        self.word.append(letter)
+        before = self.z
+        self.z = None if before is None else self.automaton.step(before, self.automaton.letter(letter))
+        self.placement = {o: (INTER if loc is None else loc) for o, loc in seen.items()}
+        held = self.held
+        if self.z is not None and self.z in self.automaton.goal:
+            self.outcome = "done"
+            self.messages.append(f"{cause}: the task is done")
+            return StepReport("done", f"{cause}: the task is done", None)
+        if not self.automaton.can_reach_goal(self.z):
+            return self._stop("violated", f"{cause}: the task can no longer be satisfied; {self._required(before)}")
+        if len(self.replans) >= self.loop.replan_limit:
+            return self._stop("replan_limit", f"{cause}: already replanned {len(self.replans)} times (limit {self.loop.replan_limit})")
+        t0 = _time.perf_counter()
+        placement = {o: (LOOSE if loc is None else loc) for o, loc in seen.items() if o != held}
+        result = plan_task(self.scene, self.formula, prune=self.prune, time_budget=self.loop.replan_budget,
+                           placement=placement, held=held, gripper=INTER, automaton_state=self.z, automaton=self.automaton)
+        seconds = _time.perf_counter() - t0
+        if result.plan is None:
+            reason = "violated" if result.status == "no_plan" else "no_plan"
+            return self._stop(reason, f"{cause}: no plan from the observed state: {result.reason}")
+        plan = result.plan
+        self.replans.append({
+            "time": self.world.time,
+            "cause": cause,
+            "placement": self._public(seen),
+            "held": held,
+            "automaton_state": self.z,
+            "transfers": [t.to_json() for t in plan.transfers],
+            "seconds": seconds,
+        })
+        msg = f"{cause} — replanned: {len(plan.transfers)} transfer{'s' if len(plan.transfers) != 1 else ''}, {seconds * 1000:.0f} ms"
+        self.messages.append(msg)
+        if self.trace is not None:
+            self.trace.events.append({"time": self.world.time, "kind": "replan", "cause": cause, "transfers": len(plan.transfers),
+                                      "action_index": self.index})
+        self.plan = plan
+        self._offset = self.index
+        self._node = 0
+        self._verify_since = None
+        self.splice(plan.actions)
+        if not plan.actions:
+            self._follow_plan()
+        return StepReport("running", msg, None)
+
+    def _required(self, state: int | None) -> str:
+        """What the automaton allowed from ``state``: the labels of its edges that keep the task alive."""
+        if state is None:
+            return "it was already violated"
+        live = [e.label for e in self.automaton.out_edges(state) if self.automaton.can_reach_goal(e.dst)]
+        return "the task required: " + (" or ".join(f"({x})" for x in live) if live else "nothing possible")
+
+    def _stop(self, reason: str, message: str) -> StepReport:
+        from core.executor import Failure
+        from core.steps import ExecutedAction
+
+        idx = min(self.index, len(self.actions) - 1)
+        action = self.actions[idx] if self.actions else ExecutedAction(ActionKind.HOLD, "-", INTER)
+        self.failure = Failure(max(idx, 0), action, reason, message, self.world.time)
+        self.messages.append(message)
+        return StepReport("failed", str(self.failure), max(idx, 0))
