@@ -42,7 +42,24 @@ from core.executor import ExecutionConfig, ExecutionResult, Executor, StepReport
 from core.ltl import Automaton
 from core.planner import PlanResult, plan_task
 from core.scene import INTER, Scene
-from core.steps import ActionKind
+from core.steps import ActionKind, ExecutedAction
+
+ON_DEVIATION: dict[ActionKind, str] = {
+    ActionKind.PRE_MOVE: "abort",
+    ActionKind.MOVE: "retreat",
+    ActionKind.GRASP: "finish",
+    ActionKind.POST_GRASP_HOLD: "abort",
+    ActionKind.HOLD: "abort",
+    ActionKind.RELAXED_HOLD: "abort",
+    ActionKind.PLACE: "finish",
+    ActionKind.POST_PLACE_MOVE: "retreat",
+}
+"""What the loop does with the action under way when the observation departs from the plan.
+``finish``: the fingers are moving (grasp, place), let them. ``abort``: cut the motion short; a held
+object is never put down on a changed scene, the new plan starts by lifting it to ``inter``.
+``retreat``: the empty hand is low beside an object (approaching a grasp, leaving a place): cut the
+motion short and first rise straight up, clear of that object (a post-grasp hold with the object's
+cylinder left out, Table 4.1), before the new plan's first pre-move."""
 
 UNSETTLED = "unsettled"
 """Raw observation of an object in motion (or in the air) that the gripper does not hold."""
@@ -316,8 +333,13 @@ class TaskLoop(Executor):
 
     def _follow_plan(self) -> None:
         """An action of the current plan is done: the automaton follows the plan's run to its node."""
-        k = self.index - 1 - self._offset
-        target = self.plan.action_nodes[k] if self.index < len(self.actions) else len(self.plan.nodes) - 1
+        if self.index >= len(self.actions):
+            target = len(self.plan.nodes) - 1
+        else:
+            k = self.index - 1 - self._offset
+            if k < 0:  # a retreat before the plan's first action
+                return
+            target = self.plan.action_nodes[k]
         for node in range(self._node + 1, target + 1):
             self.word.append(self._plan_letter(node))
         if target > self._node:
@@ -344,7 +366,7 @@ class TaskLoop(Executor):
         if not changed and not force:
             return None
         if busy is not None or not self.observer.settled:
-            return None  # finish the gripper action / wait until everything rests
+            return None  # the fingers are moving (finish them) / wait until everything rests
         cause = "; ".join(self._cause(o, expected[o], seen[o]) for o in changed) or "the plan ended before the task was done"
         return self._replan(cause)
 
@@ -376,6 +398,11 @@ class TaskLoop(Executor):
 
     def _replan(self, cause: str) -> StepReport:
         seen = dict(self.observer.stable)
+        prefix = []
+        if self.index < len(self.actions) and self._started:
+            a = self.actions[self.index]
+            if ON_DEVIATION[a.kind] == "retreat":
+                prefix = [ExecutedAction(ActionKind.POST_GRASP_HOLD, a.object, a.location, a.transfer)]
         self.splice([])
         # what the person did: the automaton reads the observed letter
         letter = self._letter_of(seen)
@@ -416,10 +443,10 @@ class TaskLoop(Executor):
             self.trace.events.append({"time": self.world.time, "kind": "replan", "cause": cause, "transfers": len(plan.transfers),
                                       "action_index": self.index})
         self.plan = plan
-        self._offset = self.index
+        self._offset = self.index + len(prefix)
         self._node = 0
         self._verify_since = None
-        self.splice(plan.actions)
+        self.splice(prefix + list(plan.actions))
         if not plan.actions:
             self._follow_plan()
         return StepReport("running", msg, None)
@@ -433,7 +460,6 @@ class TaskLoop(Executor):
 
     def _stop(self, reason: str, message: str) -> StepReport:
         from core.executor import Failure
-        from core.steps import ExecutedAction
 
         idx = min(self.index, len(self.actions) - 1)
         action = self.actions[idx] if self.actions else ExecutedAction(ActionKind.HOLD, "-", INTER)

@@ -1,0 +1,142 @@
+"""The task loop in MuJoCo: a person moves things, the loop observes, replans and finishes.
+
+Each run is checked from physics (final object poses read from MuJoCo: inside the region the task
+needs, upright) and from the word the automaton read (Spot's good-prefix verdict, tests/oracles.py),
+which must also be the observed placements' letters, in order.
+"""
+
+import math
+
+import pytest
+
+from core.executor import region_of
+from core.planner import THESIS_TASKS, plan_task
+from core.scene import load_scene
+from core.steps import ActionKind
+from core.taskloop import Disturbance, DisturbanceError, TaskLoop
+from oracles import is_extendable, is_good_prefix
+
+pytestmark = pytest.mark.sim
+
+TASK1 = THESIS_TASKS[1]
+
+
+def _letters(scene, placement):
+    return frozenset(f"{o}.{scene.label_of(loc)}" for o, loc in placement.items() if loc is not None)
+
+
+def _destutter(word):
+    out = []
+    for x in word:
+        if not out or out[-1] != x:
+            out.append(x)
+    return out
+
+
+def run_loop(scene, formula, triggers=(), disturbances=(), limit=120.0):
+    """Run the task loop; ``triggers`` are (predicate(loop), object, where): a person acting when the
+    predicate first holds (scripted by event, not by clock, so that it does not depend on speed)."""
+    planning = plan_task(scene, formula)
+    loop = TaskLoop(scene, planning, disturbances)
+    pending = list(triggers)
+    while loop.world.time < limit:
+        for trig in list(pending):
+            pred, obj, where = trig
+            if pred(loop):
+                pending.remove(trig)
+                d = Disturbance(loop.world.time, obj, where)
+                loop.world.move_object(obj, d.point(scene, loop.world), [1.0, 0.0, 0.0, 0.0])
+        if loop.step().status in ("done", "failed"):
+            break
+    assert not pending, "a scripted disturbance never fired"
+    return planning, loop, loop.result()
+
+
+def check_physics_and_word(scene, formula, loop, result):
+    assert result.executed, result.failure
+    props = {o: where["location"] for o, where in result.final_objects.items()}
+    for name, where in result.final_objects.items():
+        assert where["tilt_deg"] < 10.0, f"the {name} is tilted {where['tilt_deg']:.1f}°"
+        assert region_of(scene, loop.world, name) == where["location"]
+    # the task holds on the final placement read from physics ...
+    word = [set(x) for x in loop.word]
+    assert is_good_prefix(formula, word), word
+    # ... the automaton's word is the observed placements' letters, in order ...
+    aps = set(loop.automaton.propositions)
+    observed = [_letters(scene, o["placement"]) & aps for o in loop.observed]
+    assert _destutter([frozenset(x) for x in word]) == _destutter(observed)
+    # ... and it ends with the final placement read from physics
+    assert _letters(scene, props) & aps == frozenset(word[-1])
+
+
+@pytest.fixture(scope="module")
+def circle():
+    return load_scene("assistive", regions="circle")
+
+
+def test_a_person_serves_the_salad_first(scene):
+    base = len(plan_task(scene, TASK1).plan.transfers)
+    _, loop, res = run_loop(scene, TASK1, [(lambda lp: lp.world.time > 1.0, "salad", "pers2")])
+    check_physics_and_word(scene, TASK1, loop, res)
+    assert len(loop.replans) == 1
+    r = loop.replans[0]
+    assert "salad was moved from wait to pers2 by hand" in r["cause"]
+    assert set(r) >= {"time", "cause", "placement", "automaton_state", "transfers", "seconds"}
+    assert r["placement"]["salad"] == "pers2"
+    assert not any(t["object"] == "salad" for t in r["transfers"])  # what the person did counts
+    assert sum(1 for e in res.trace.events if e["kind"] == "grasp") < base
+
+
+def test_a_person_takes_back_what_the_robot_placed(circle):
+    def book_placed(lp):
+        return lp.placement.get("book") == "book" and lp.observer.stable.get("book") == "book" and lp.held is None
+
+    _, loop, res = run_loop(circle, TASK1, [(book_placed, "book", "pers1")])
+    check_physics_and_word(circle, TASK1, loop, res)
+    assert loop.replans and "book was moved from book to pers1" in loop.replans[0]["cause"]
+    assert res.final_objects["book"]["location"] != "pers1"  # placed again, out of the meat's way
+
+
+def test_an_object_taken_out_of_the_gripper_mid_carry(scene):
+    def carrying_meat(lp):
+        return lp.held == "meat" and lp.action is not None and lp.action.kind is ActionKind.HOLD
+
+    _, loop, res = run_loop(scene, TASK1, [(carrying_meat, "meat", (0.36, 0.02))])
+    check_physics_and_word(scene, TASK1, loop, res)
+    causes = " ".join(r["cause"] for r in loop.replans)
+    assert "the meat left the gripper" in causes and "outside every region" in causes
+    assert loop.replans[0]["placement"]["meat"] is None  # loose (null in the JSON)
+
+
+def test_an_object_put_down_between_regions_is_picked_from_there(scene):
+    _, loop, res = run_loop(scene, "F(salad.pers)", [(lambda lp: lp.world.time > 0.5, "salad", (0.36, 0.02))])
+    check_physics_and_word(scene, "F(salad.pers)", loop, res)
+    assert loop.replans[0]["transfers"][0]["from"] == "loose:salad"
+    assert res.final_objects["salad"]["location"] in ("pers1", "pers2")
+
+
+def test_a_disturbance_that_violates_the_task_stops_promptly(scene):
+    formula = "(!meat.heat U salad.pers) & F meat.heat"
+    _, loop, res = run_loop(scene, formula, [(lambda lp: lp.world.time > 0.5, "meat", "heat")])
+    assert not res.executed and res.failure.reason == "violated"
+    assert "the meat was moved from prep to heat by hand" in res.failure.message
+    assert "required" in res.failure.message
+    assert res.sim_seconds < 2.0, "the loop must stop as soon as the change is observed"
+    assert not is_extendable(formula, [set(x) for x in loop.word])
+
+
+def test_several_disturbances_in_one_run(circle):
+    dist = [Disturbance.parse("1.0:salad:pers2", circle), Disturbance.parse("2.0:pen:cool", circle)]
+    _, loop, res = run_loop(circle, TASK1, disturbances=dist)
+    check_physics_and_word(circle, TASK1, loop, res)
+    assert len(loop.replans) >= 1 and res.final_objects["pen"]["location"] == "cool"
+
+
+def test_malformed_disturbances_are_refused_with_a_message(scene):
+    for text, what in [("x:salad:pers2", "not a number"), ("-1:salad:pers2", ">= 0"), ("1:soup:pers2", "no object"),
+                       ("1:salad:moon", "neither a location"), ("1:salad:9,9", "not on the table"), ("junk", "T:OBJECT:WHERE"),
+                       ("nan:salad:pers2", "finite")]:
+        with pytest.raises(DisturbanceError, match=what):
+            Disturbance.parse(text, scene)
+    assert Disturbance.parse("2.5:salad:0.3,0.1", scene).where == (0.3, 0.1)
+    assert math.isclose(Disturbance.parse("2.5:salad:pers2", scene).time, 2.5)
