@@ -324,6 +324,36 @@ class Heuristic:
         self.table = dist
 
 
+def _signature(enc: "_Encoding") -> tuple:
+    """What a relaxed graph depends on besides its start: objects, each object's letter bits at the
+    labelled locations and the number of locations per label (loose locations add none)."""
+    labels = tuple(sorted((loc, enc.abs.label_of[loc]) for loc in enc.abs.locations if enc.abs.label_of[loc] is not None))
+    return (enc.abs.objects, labels)
+
+
+def _cached_heuristic(enc: "_Encoding", start: tuple[int, int, int, int]) -> "Heuristic | None":
+    """A heuristic built earlier for this automaton whose relaxed graph contains ``start``.
+
+    Its relaxed graph is closed under successors, so it contains everything reachable from
+    ``start`` and its distances are exactly those a fresh build from ``start`` would compute: a
+    replan (:class:`core.taskloop.TaskLoop`) reuses the first plan's work when it can.
+    """
+    for heur in getattr(enc.aut, "_heuristics", {}).get(_signature(enc), ()):
+        key = heur.key(*start)
+        if key in heur.table:
+            heur.start = key
+            return heur
+    return None
+
+
+def _remember(enc: "_Encoding", heur: "Heuristic", keep: int = 4) -> None:
+    cache = enc.aut.__dict__.setdefault("_heuristics", {})
+    kept = cache.setdefault(_signature(enc), [])
+    if heur not in kept:
+        kept.insert(0, heur)
+        del kept[keep:]
+
+
 # ---- fast search ----------------------------------------------------------------------------------
 
 
@@ -389,9 +419,11 @@ def search(
         hkey0 = (4, z0, x0, i0) if e0 == inter else (1, z0, x0, aux0)
 
     try:
-        heur = Heuristic(enc, hkey0, watch=watch) if heuristic else None
+        heur = (_cached_heuristic(enc, hkey0) or Heuristic(enc, hkey0, watch=watch)) if heuristic else None
     except _Stop as stop:
         return SearchResult(stop.status, explored=0)
+    if heur is not None and heur.table is not None:
+        _remember(enc, heur)
     htab = heur.table if heur is not None else None
     K = len(automaton.propositions)
     HA = heur.A if heur is not None else 1

@@ -200,14 +200,17 @@ def test_replan_from_the_observed_automaton_state_keeps_what_a_person_did(scene)
 
 def test_random_states_plan_like_the_exhaustive_search(kitchen):
     """Random observed states (held objects, loose objects, gripper anywhere, automaton states
-    reached by random words): the fast search equals the exhaustive one, and the plans finish."""
+    reached by random words): the fast search equals the exhaustive one, and the plans finish.
+    The automata are reused across states, as the task loop does, so cached heuristics are
+    exercised too."""
     rng = random.Random(5)
     objs, locs = kitchen.object_names, kitchen.location_names
     formulas = ["F(cup.shelf & X F plate.oven)", "!fork.table U (cup.oven & X X !cup.oven)", "F(fork.sink & F cup.table)"]
+    automata = {f: Automaton.from_formula(f) for f in formulas}  # reused: replans share heuristics
     checked = 0
     for _ in range(40):
         text = rng.choice(formulas)
-        a = Automaton.from_formula(text)
+        a = automata[text]
         free = rng.sample(locs, len(objs))
         placement = dict(zip(objs, free))
         held = rng.choice([None, *objs]) if rng.random() < 0.5 else None

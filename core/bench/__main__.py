@@ -9,6 +9,7 @@ BENCHES = {
     "planner": "automaton sizes, explored product nodes and planning time for thesis tasks 1-4",
     "constraints": "point-cone vs four-plane constraint cost and one full relaxed-hold control step",
     "execution": "thesis task 2 in MuJoCo: simulated vs wall-clock seconds",
+    "replan": "the task loop's replanning step: observed state -> new plan (disturbances, random states)",
 }
 
 
