@@ -221,6 +221,7 @@ class TaskLoop(Executor):
         self.people = sorted(disturbances, key=lambda d: d.time)
         self._applied = 0
         self.plan = planning.plan
+        self.placement = dict(self.plan.nodes[0].placement)  # the plan may start from a moved state
         self._offset = 0  # index in self.actions of the current plan's first action
         self._node = 0  # plan node the automaton has followed up to
         self.z: int | None = self.plan.dfa_run[0]
@@ -381,6 +382,7 @@ class TaskLoop(Executor):
         """A grasp failed or was lost (a person took the object, it slipped): open the hand and let
         the observation decide what happens next."""
         obj = self.held or self.actions[self.index].object
+        was_held = self.failure.reason == "grasp_lost"
         self.failure = None
         rec = self.records[-1] if self.records else None
         if rec is not None:
@@ -391,7 +393,8 @@ class TaskLoop(Executor):
         self.world.sync_reference()
         self._started = False
         self.index = min(self.index + 1, len(self.actions))
-        self.placement[obj] = INTER  # expected in the hand: where it comes to rest is the change
+        if was_held:  # expected in the hand: where it comes to rest is the change
+            self.placement[obj] = INTER
         # everything after the lost action belongs to a plan that no longer holds
         self.actions = self.actions[: self.index]
         return StepReport("running", f"the {obj} left the gripper", None)

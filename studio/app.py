@@ -502,9 +502,13 @@ class Studio:
         self.ui.automaton.content = explorer_html(svg, graph, self._drawings)
 
     def _current_dfa_state(self) -> int | None:
-        """The automaton state once the transfers completed so far are placed (on the plan's run)."""
+        """The automaton state of the observed run (the task loop's), else the one reached once the
+        transfers completed so far are placed (on the plan's run)."""
         if self.plan is None or not self.plan.dfa_run:
             return None
+        observed = getattr(self.live.runner, "automaton_state", None) if self.live is not None else None
+        if observed is not None:
+            return observed
         return dfa_state_after(self.plan, self._transfers_done())
 
     def _transfers_done(self) -> int:
@@ -527,7 +531,8 @@ class Studio:
                 raise Refused("there is no plan to run: choose a task and press Plan")
             try:
                 runner = self.runner_factory(self.scene, self.plan, self.start_positions, self.region_centres,
-                                             placement=self.plan_placement)
+                                             placement=self.plan_placement,
+                                             planning=self.outcome.result if self.outcome is not None else None)
             except ExecutionUnavailable as e:
                 raise Refused(f"cannot execute: {e}") from None
             trace = getattr(runner, "trace", None)
@@ -613,6 +618,14 @@ class Studio:
 
     def pump(self) -> None:
         """Handle the queued run reports (action finished, run done, failure) on the caller's thread."""
+        live = self.live
+        news = getattr(live.runner, "news", None) if live is not None else None
+        for msg in news() if news is not None else ():
+            with self._lock:
+                if live is self.live:
+                    self._say_run("running", msg)
+                    self._notify_all(msg)
+                    self._draw_automaton()
         while self._reports:
             live, report = self._reports.popleft()
             with self._lock:

@@ -1,4 +1,7 @@
-"""The studio's runner: ``core.executor.Executor`` on a fresh MuJoCo world, seen by the viewer.
+"""The studio's runner: the task loop (``core.taskloop.TaskLoop``, an ``Executor`` that observes and
+replans) on a fresh MuJoCo world, seen by the viewer. Dragging an object during a run is a person
+moving it: the loop observes the change and replans; :meth:`ExecutorRunner.news` hands the page
+what happened.
 
 The executor is steppable (one 5 ms control period per :meth:`Executor.step`, thesis §3.5, Fig. 3.5,
 Table 4.1), so :class:`studio.execution.LiveRun` can pace it, pause it and run single actions. This
@@ -11,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from core.executor import Executor, cone_angle
+from core.taskloop import TaskLoop
 from core.scene import Scene
 from core.sim.world import SimWorld
 from core.steps import ActionKind
@@ -25,11 +29,13 @@ class ExecutionUnavailable(RuntimeError):
 
 def make_runner(scene: Scene, plan, start_positions: dict[str, np.ndarray] | None = None,
                 region_centres: dict[str, np.ndarray] | None = None,
-                placement: dict[str, str] | None = None) -> "ExecutorRunner":
+                placement: dict[str, str] | None = None, planning=None) -> "ExecutorRunner":
     """A runner for ``plan`` with objects at ``start_positions`` and regions at ``region_centres``.
 
     ``placement`` (object -> location) is where the plan starts, when it was planned from a moved
-    state (``plan_task(..., placement=...)``); the scene's initial placement otherwise.
+    state (``plan_task(..., placement=...)``); the scene's initial placement otherwise. With
+    ``planning`` (the ``PlanResult`` of ``plan``) the runner is the task loop, which replans when
+    the observation departs from the plan; without it, a plain executor.
     """
     try:
         world = SimWorld(scene)
@@ -37,7 +43,10 @@ def make_runner(scene: Scene, plan, start_positions: dict[str, np.ndarray] | Non
             world.move_region(name, c)
         for name, p in (start_positions or {}).items():
             world.move_object(name, p, UPRIGHT)
-        executor = Executor.from_plan(scene, plan, world=world, record=True)
+        if planning is not None and planning.plan is plan:
+            executor = TaskLoop(scene, planning, world=world, record=True)
+        else:
+            executor = Executor.from_plan(scene, plan, world=world, record=True)
     except Exception as e:
         raise ExecutionUnavailable(f"building the MuJoCo world failed: {type(e).__name__}: {e}") from e
     if placement:
@@ -52,6 +61,18 @@ class ExecutorRunner:
         self.executor = executor
         self.dt = float(executor.dt)
         self.cone_limit = float(executor.controller.cp.cone_angle)
+        self._told = 0
+
+    @property
+    def automaton_state(self) -> int | None:
+        """The automaton state of the word observed so far (task loop), None for a plain executor."""
+        return getattr(self.executor, "z", None) if isinstance(self.executor, TaskLoop) else None
+
+    def news(self) -> list[str]:
+        """What the task loop did since the last call ("the salad was moved ... — replanned: ...")."""
+        msgs = getattr(self.executor, "messages", [])
+        out, self._told = msgs[self._told :], len(msgs)
+        return list(out)
 
     @property
     def trace(self):

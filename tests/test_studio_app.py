@@ -273,7 +273,7 @@ def test_hostile_values_from_a_page_are_refused(studio):
     assert abs(x - (t.center[0] + t.size[0] / 2 - half)) < 1e-6 and abs(y - (t.center[1] - t.size[1] / 2 + half)) < 1e-6
 
 
-def test_a_failed_run_names_the_action_and_allows_reset_and_replan(studio):
+def test_dragging_an_object_mid_run_is_a_person_the_run_replans_and_succeeds(studio):
     plan(studio, THESIS_TASKS[0].formula)
     grasp = next(i for i, a in enumerate(studio.plan.actions) if a.kind.value == "grasp")
     obj = studio.plan.actions[grasp].object
@@ -282,15 +282,32 @@ def test_a_failed_run_names_the_action_and_allows_reset_and_replan(studio):
     while studio.live.snapshot().action_index < grasp:
         studio.commands["step"]()
         wait_for(lambda: studio.machine.phase is Phase.PAUSED, what="one action", studio=studio)
-    # pull the object out from under the open gripper: the grasp closes on nothing
+    # pull the object out from under the open gripper to a spot between regions
     gizmo = studio.handles.object_gizmos[obj]
     here = np.asarray(studio.live.snapshot().objects[obj][0])
     gizmo.position = tuple(here + [0.0, -0.2 if here[1] > 0 else 0.2, 0.0])
     studio.drag_object(obj, viser.TransformControlsEvent(None, None, gizmo, "end"))
     studio.commands["run"]()
+    wait_for(lambda: studio.machine.phase in (Phase.SUCCEEDED, Phase.FAILED), 240, "the end of the run", studio=studio)
+    loop = studio.live.runner.executor
+    assert studio.machine.phase is Phase.SUCCEEDED, studio.ui.run_status.content
+    assert loop.replans and f"the {obj} was moved" in loop.replans[0]["cause"]
+    assert any("replanned" in m for m in loop.messages)
+
+
+def test_a_failed_run_names_the_reason_and_allows_reset(studio):
+    plan(studio, "(!meat.heat U salad.pers) & F meat.heat")
+    studio.commands["step"]()
+    wait_for(lambda: studio.machine.phase is Phase.PAUSED, what="one action", studio=studio)
+    # a person puts the meat into heat before the salad is served: the task is violated
+    gizmo = studio.handles.object_gizmos["meat"]
+    heat = studio.live.runner.executor.world.region_centers["heat"]
+    gizmo.position = (float(heat[0]), float(heat[1]), float(np.asarray(studio.live.snapshot().objects["meat"][0])[2]))
+    studio.drag_object("meat", viser.TransformControlsEvent(None, None, gizmo, "end"))
+    studio.commands["run"]()
     wait_for(lambda: studio.machine.phase is Phase.FAILED, 60, "the failure", studio=studio)
     status = studio.ui.run_status.content
-    assert f"action {grasp + 1} (grasp {obj}" in status and "fingers" in status
+    assert "can no longer be satisfied" in status and "meat" in status
     assert "Reset" in status
     studio.commands["run"]()
     assert "failed" in studio.ui.run_status.content  # refused, with the reason

@@ -71,7 +71,7 @@ def run_one(spec: CampaignSpec, index: int, trace_path=None, stdout_guard=quiet_
         "transfers": len(report["transfers"]),
         "actions": report["actions"],
         "actions_executed": report["actions_executed"],
-        "replans": int(getattr(execution, "replans", 0) or 0),
+        "replans": len(execution.replans),
         "min_signed_distance": report["min_signed_distance"],
         "worst_tilt": None,
         "misplaced": {},
