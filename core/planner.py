@@ -322,6 +322,7 @@ def _impossibility(pos: int, automaton: Automaton, abstraction: Abstraction) -> 
         if len(labs) > 1:
             return f"the {obj} in two places at once ({' and '.join(labs)})"
     for lab, objs in by_label.items():
+        objs = sorted(objs, key=abstraction.objects.index)  # scene order, whatever Spot's proposition order
         cap = sum(1 for loc in abstraction.locations if abstraction.label_of[loc] == lab)
         if len(objs) > cap:
             where = "one location" if cap == 1 else f"{cap} locations"
