@@ -67,6 +67,7 @@ class PlaneKeepOut:
         self.eta = float(eta)
         self.safe = float(safe)
         self.values = np.zeros(self.n_rows)
+        self._minus_normals = -self.normals
 
     @classmethod
     def of(cls, name: str, planes: Sequence, eta: float, safe: float, labels: Sequence[str] | None = None) -> "PlaneKeepOut":
@@ -78,6 +79,7 @@ class PlaneKeepOut:
         """Move the planes (same count) without rebuilding the QP."""
         self.normals[:] = [p.normal for p in planes]
         self.offsets[:] = [p.offset + self.safe for p in planes]
+        np.negative(self.normals, out=self._minus_normals)
 
     @property
     def geometry(self) -> tuple[Plane, ...]:
@@ -86,8 +88,7 @@ class PlaneKeepOut:
     def write(self, ee, A, lower, upper):
         np.dot(self.normals, ee.position, out=self.values)
         self.values -= self.offsets  # d~ = d - d_safe
-        np.dot(self.normals, ee.jacobian[:3], out=A)
-        np.negative(A, out=A)
+        np.dot(self._minus_normals, ee.jacobian[:3], out=A)
         np.multiply(self.values, self.eta, out=upper)
         lower[:] = -INF
 
@@ -115,7 +116,6 @@ class ObjectCylinders:
         self.objects = tuple(names)
         self.labels = tuple(f"cylinder:{n}" for n in names)
         self.n_rows = len(self.objects)
-        self.bases = np.array(bases, dtype=float).reshape(self.n_rows, 3)
         self.radius = float(radius)
         self.cut_height = float(cut_height)
         self.eta_line = float(eta_line)
@@ -123,12 +123,18 @@ class ObjectCylinders:
         self.values = np.zeros(self.n_rows)
         self._g = np.zeros(3)
         self.on_line = np.zeros(self.n_rows, dtype=bool)  # which row each object used at the last write
-        self.set_bases(self.bases.copy())
+        self.set_bases(bases)
 
-    def set_bases(self, bases: np.ndarray) -> None:
-        """Object base centres (k x 3) from the current world state."""
-        self.bases[:] = bases
-        self._geom = [(float(b[0]), float(b[1]), float(b[2]) + self.cut_height) for b in self.bases]
+    def set_bases(self, bases) -> None:
+        """Object base centres (k x 3, an array or a list of triples) from the current world state."""
+        rows = bases.tolist() if isinstance(bases, np.ndarray) else bases
+        if len(rows) != self.n_rows:
+            raise ValueError(f"{self.name}: {len(rows)} object bases for {self.n_rows} objects")
+        self._geom = [(float(x), float(y), float(z) + self.cut_height) for x, y, z in rows]  # scalars: k is small
+
+    @property
+    def bases(self) -> np.ndarray:
+        return np.array([(x, y, z - self.cut_height) for x, y, z in self._geom]).reshape(self.n_rows, 3)
 
     @property
     def geometry(self) -> tuple[tuple[Cylinder, Plane], ...]:

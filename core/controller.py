@@ -101,6 +101,7 @@ class MotionController:
         self.steps = 0
         self._qp: ControlQP | None = None
         self._qdot_prev = np.zeros(6)  # last commanded joint velocity, kept across actions
+        self._tmp6 = np.zeros(6)
 
     # ---- set-up --------------------------------------------------------------------------------
     def begin(self, action: ExecutedAction, q: np.ndarray, world: WorldState, then: ExecutedAction | None = None) -> None:
@@ -158,6 +159,8 @@ class MotionController:
         qp = self._qp
         self._views = [(c, qp.W[s], qp.lower[s], qp.upper[s]) for c, s in self._slices]
         self._stability = self.params.stability(spec.objective)
+        self._labels = [label for c in self.constraints for label in c.labels]
+        self._values = [c.values for c in self.constraints]  # arrays the constraints update in place
         self._cylinders = next((c for c in self.constraints if isinstance(c, ObjectCylinders)), None)
         self._line = next((c for c in self.constraints if isinstance(c, CentreLine)), None)
         self._region_c = next((c for c in self.constraints if c.name in ("W(pi_4..7)", "W(l_cone^point)")), None)
@@ -166,6 +169,14 @@ class MotionController:
         self._diff = np.zeros(self.objective.size)
         self._damping = self.params.damping * np.eye(6)
         self._smooth = self.params.smoothing * np.eye(6)
+
+    def _joint_box(self, q: np.ndarray) -> None:
+        """The QP's box from the joint position and velocity limits W(qdot) at ``q``."""
+        qp = self._qp
+        qp.box_lo.fill(-INF)
+        qp.box_hi.fill(INF)
+        for lim in self.limits:
+            lim.bounds(q, qp.box_lo, qp.box_hi)
 
     def _limits(self) -> list:
         r, cp = self.robot, self.cp
@@ -234,8 +245,15 @@ class MotionController:
         offset[2] = 0.0
         return offset if float(np.linalg.norm(offset)) < world.object_size else np.zeros(3)
 
-    def _bases(self, world: WorldState) -> np.ndarray:
-        return np.array([world.object_base(n) for n in self._cyl_names]).reshape(-1, 3)
+    def _bases(self, world: WorldState) -> list[tuple[float, float, float]]:
+        """Base centres of the objects with a cylinder: centre minus half a side along each one's z axis
+        (plain floats: a handful of objects, every step)."""
+        h = world.object_size / 2.0
+        out = []
+        for name in self._cyl_names:
+            r0, r1, r2 = world.objects[name][:3].tolist()
+            out.append((r0[3] - r0[2] * h, r1[3] - r1[2] * h, r2[3] - r2[2] * h))
+        return out
 
     def _check(self, action: ExecutedAction, world: WorldState) -> None:
         if action.object not in world.objects:
@@ -306,19 +324,21 @@ class MotionController:
             qp.g -= p.smoothing * self._qdot_prev
         for c, W, lo, hi in self._views:
             c.write(ee, W, lo, hi)
-        qp.box_lo.fill(-INF)
-        qp.box_hi.fill(INF)
-        for lim in self.limits:
-            lim.bounds(q, qp.box_lo, qp.box_hi)
+        self._joint_box(q)
         if p.max_acceleration:
-            box = qp.box_lo.copy(), qp.box_hi.copy()
             # cannot slow down in time within the bound: widen it step by step, last drop it (this step only)
-            for widen in ACCELERATION_WIDENING:
-                qp.box_lo[:], qp.box_hi[:] = box
-                if widen is not None:
+            lo, hi, t = qp.box_lo, qp.box_hi, self._tmp6
+            for k, widen in enumerate(ACCELERATION_WIDENING):
+                if k:
+                    self._joint_box(q)
+                if widen is not None:  # lo = max(lo, min(prev - dv, hi)), then hi = min(hi, max(prev + dv, lo))
                     dv = widen * p.max_acceleration * p.period
-                    np.maximum(qp.box_lo, np.minimum(self._qdot_prev - dv, box[1]), out=qp.box_lo)
-                    np.minimum(qp.box_hi, np.maximum(self._qdot_prev + dv, box[0]), out=qp.box_hi)
+                    np.subtract(self._qdot_prev, dv, out=t)
+                    np.minimum(t, hi, out=t)
+                    np.maximum(lo, t, out=lo)
+                    np.add(self._qdot_prev, dv, out=t)
+                    np.maximum(t, lo, out=t)
+                    np.minimum(hi, t, out=hi)
                 res = qp.solve()
                 if res.status == "solved":
                     break
@@ -332,7 +352,7 @@ class MotionController:
             return StepResult(np.zeros(6), res.status, norm, distances, f"{self.action}: QP {res.status} at step {self.steps}: {why}")
         self._qdot_prev[:] = res.x
         status, message = self._stop(err, norm)
-        return StepResult(res.x.copy(), status, norm, distances, message)
+        return StepResult(res.x, status, norm, distances, message)  # res.x is the QP's own copy
 
     def _stop(self, err: np.ndarray, norm: float) -> tuple[str, str]:
         p = self.params
@@ -353,10 +373,9 @@ class MotionController:
 
     def distances(self) -> dict[str, float]:
         """Signed distances guarded by the active constraints at the last step (positive = safe)."""
-        out = {}
-        for c in self.constraints:
-            out.update(zip(c.labels, c.values.tolist()))
-        return out
+        if not self.constraints:
+            return {}
+        return dict(zip(self._labels, np.concatenate(self._values).tolist()))
 
     def _blocking(self) -> str:
         """Names of the constraints at their boundary (signed distance within 2 mm)."""

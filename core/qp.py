@@ -25,17 +25,20 @@ BIG = 1e30  # both solvers treat |bound| >= 1e30 as infinite
 ZERO_ROW = 1e-12  # squared row norm below which a row is treated as zero
 ACCEPT_VIOLATION = 1e-3  # an OSQP iterate at the iteration limit is used if no bound is violated by more
 OSQP_SETTINGS = dict(
-    verbose=False, eps_abs=1e-4, eps_rel=1e-4, polishing=True, warm_starting=True, max_iter=4000,
-    adaptive_rho=False,
+    verbose=False, eps_abs=1e-3, eps_rel=1e-3, polishing=True, warm_starting=True, max_iter=4000,
+    adaptive_rho=False, check_termination=5,
 )
-"""Tolerances 1e-4 plus polishing: the polished solution is exact where the active set is clear, and
-the ADMM iterate otherwise violates a row by well under 1 mm/s. A fixed rho converged on every QP of
+"""Tolerances 1e-3 plus polishing: the polished solution is exact where the active set is clear
+(within 1e-12 of DAQP's on recorded relaxed holds), and the ADMM iterate otherwise violates a row by
+about 1 mm/s at most. Termination is checked every 5 iterations (OSQP's default 25 made a
+warm-started solve run 25 iterations even when 5 were enough): on recorded relaxed holds this
+halved the median iterations (125 -> 35) and the solve time against tolerances 1e-4, with the same
+polished solutions. A fixed rho converged on every QP of
 recorded closed-loop runs where adaptive rho sometimes hit the iteration limit (the relaxed hold's
 cost is flat, lambda = 0.001, and its optimum often sits on a vertex of several constraints). The
-iteration limit keeps a solve within the 5 ms period (~1-2 us per iteration); in recorded runs 99.9 %
-of the warm-started solves needed fewer than 2000 iterations. An iterate at the limit that violates a
-bound by more than ACCEPT_VIOLATION is finished by DAQP if it is installed (counted in
-``ControlQP.fallbacks``), else reported as ``solver_error``."""
+iteration limit keeps a solve within the 5 ms period (~1-2 us per iteration). An iterate at the
+limit that violates a bound by more than ACCEPT_VIOLATION is finished by DAQP if it is installed
+(counted in ``ControlQP.fallbacks``), else reported as ``solver_error``."""
 
 
 def _has_daqp() -> bool:
@@ -78,6 +81,9 @@ class ControlQP:
         cols = np.concatenate([np.full(j + 1, j) for j in range(n)])
         rows = np.concatenate([np.arange(j + 1) for j in range(n)])
         self._triu = (rows, cols)  # CSC order of the upper triangle of H
+        self._triu_flat = rows * n + cols  # the same, as indices into H.ravel()
+        self._Px = np.zeros(len(rows))
+        self._Ax = np.zeros(n * (n + n_rows))
         self._osqp = None
         self._x = np.zeros(n)
         self.fallbacks = 0  # OSQP solves finished by DAQP
@@ -95,8 +101,9 @@ class ControlQP:
                 self.upper[zero] = np.maximum(self.upper[zero], 0.0)
             else:
                 self.relaxed_rows = 0
-        np.maximum(lo, -BIG, out=lo)
-        np.minimum(hi, BIG, out=hi)
+        # only the box can hold bounds beyond +-BIG (a joint limit of +-INF scaled by its gain); rows use INF
+        np.maximum(lo[: self.n], -BIG, out=lo[: self.n])
+        np.minimum(hi[: self.n], BIG, out=hi[: self.n])
 
     def solve(self) -> QPResult:
         self._sanitise()
@@ -127,19 +134,15 @@ class ControlQP:
         if self._osqp is None:
             self._setup_osqp()
         else:
-            rows, cols = self._triu
-            Px, Ax = self.H[rows, cols], self._Aall.ravel(order="F")
+            Px, Ax = self._Px, self._Ax
+            np.take(self.H, self._triu_flat, out=Px)
+            Ax.reshape(self.n, -1)[:] = self._Aall.T  # CSC values: the dense columns one after the other
             if self._core is not None:
                 self._core.update_data_vec(q=self.g, l=self._l, u=self._u)
                 self._core.update_data_mat(P_x=Px, P_i=None, A_x=Ax, A_i=None)
             else:
                 self._osqp.update(Px=Px, q=self.g, Ax=Ax, l=self._l, u=self._u)
-        if self._core is not None:
-            self._core.solve()
-            info, x, y = self._core.info, self._core.solution.x, self._core.solution.y
-        else:
-            res = self._osqp.solve(raise_error=False)
-            info, x, y = res.info, res.x, res.y
+        info, x, y = self._run_osqp()
         self._polish_next(y)
         status = int(info.status_val)
         if status in (1, 2) or (status == 7 and self.violation(x) <= ACCEPT_VIOLATION):
@@ -157,14 +160,23 @@ class ControlQP:
             return res
         return QPResult(np.zeros(self.n), "solver_error", f"OSQP: {info.status}", int(info.iter))
 
+    def _run_osqp(self):
+        if self._core is not None:
+            self._core.solve()
+            sol = self._core.solution  # each attribute access builds a new wrapper: read once
+            return self._core.info, sol.x, sol.y
+        res = self._osqp.solve(raise_error=False)
+        return res.info, res.x, res.y
+
     def _polish_next(self, y: np.ndarray) -> None:
         """Polish the next solve only if this one had an active constraint (a nonzero dual).
 
         OSQP 1.x prints "Polishing not needed - no active set detected" on every solve whose optimum
         has no active constraint, whatever ``verbose`` says (osqp/osqp#785); polishing such a
-        solve does nothing anyway. Consecutive control steps share their active set almost always.
+        solve does nothing anyway. The few lines left (OSQP guesses the active set on its scaled
+        data) are dropped by :mod:`core.solver_output` in the CLIs and the studio. Consecutive control steps share their active set almost always.
         """
-        active = y is not None and bool(np.any(np.abs(y) > 1e-9))
+        active = y is not None and float(np.abs(y).max(initial=0.0)) > 1e-9
         if active != self._polishing:
             self._polishing = active
             self._osqp.update_settings(polishing=active)

@@ -139,7 +139,10 @@ class Jaco:
         self.upper = np.where(self.continuous, np.inf, hi[self._idx_q])
         self.velocity_limit = np.array(model.velocityLimit, dtype=float)
         self._cont_c = self._idx_q[self.continuous]
+        self._cont_s = self._cont_c + 1
         self._rev_i = self._idx_q[~self.continuous]
+        self._cont_j = np.flatnonzero(self.continuous)  # integer indices: cheaper than boolean masks per step
+        self._rev_j = np.flatnonzero(~self.continuous)
         self._q9 = pin.neutral(model)
         self._link_ids = {
             f.name: i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY
@@ -157,10 +160,10 @@ class Jaco:
         """Pinocchio configuration (nq = 9) of the 6 joint angles ``q`` (a reused buffer)."""
         q = np.asarray(q, dtype=float)
         q9 = self._q9
-        qc = q[self.continuous]
+        qc = q.take(self._cont_j)
         q9[self._cont_c] = np.cos(qc)
-        q9[self._cont_c + 1] = np.sin(qc)
-        q9[self._rev_i] = q[~self.continuous]
+        q9[self._cont_s] = np.sin(qc)
+        q9[self._rev_i] = q.take(self._rev_j)
         return q9
 
     def angles(self, q9: np.ndarray) -> np.ndarray:

@@ -47,6 +47,7 @@ from core.ltl import TaskError
 from core.params import ControllerParams
 from core.planner import plan_task
 from core.scene import REGION_SHAPES, SceneError, load_scene
+from core.solver_output import without_solver_chatter
 from core.taskloop import Disturbance, DisturbanceError, TaskLoop
 from core.trace import FORMATS, TraceError, unit_of
 
@@ -81,8 +82,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 @contextlib.contextmanager
 def quiet_stdout():
-    """Send anything libraries print while planning and executing (solver chatter) to stderr, both
-    Python-level and C-level (file descriptor 1), so that ``--json`` output stays parseable."""
+    """Send anything libraries print while planning and executing to stderr, both Python-level and
+    C-level (file descriptor 1), so that ``--json`` output stays parseable; OSQP's "Polishing not
+    needed" lines are dropped (:mod:`core.solver_output`)."""
     sys.stdout.flush()
     try:
         fd = sys.stdout.fileno()
@@ -92,7 +94,7 @@ def quiet_stdout():
     try:
         if saved is not None:
             os.dup2(sys.stderr.fileno(), fd)
-        with contextlib.redirect_stdout(sys.stderr):
+        with without_solver_chatter(sys.stderr):
             yield
     finally:
         sys.stdout.flush()

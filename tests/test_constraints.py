@@ -151,11 +151,12 @@ def test_qp_solves_and_reports_infeasibility_without_raising(solver):
     qp.W[1, 1], qp.lower[1], qp.upper[1] = 1.0, 0.1, 0.1  # equality
     res = qp.solve()
     assert res.status == "solved"
-    assert np.allclose(res.x, [0.2, 0.1, 0.5, 0.5, 0.5, 0.5], atol=1e-3)
+    # OSQP's first solve is the ADMM iterate (tolerance 1e-3); it then polishes while a constraint is active
+    assert np.allclose(res.x, [0.2, 0.1, 0.5, 0.5, 0.5, 0.5], atol=3e-3)
     for _ in range(3):  # warm-started re-solves of an updated problem
         qp.upper[0] = 0.3
         res = qp.solve()
-        assert res.status == "solved" and res.x[0] == pytest.approx(0.3, abs=1e-3)
+        assert res.status == "solved" and np.allclose(res.x, [0.3, 0.1, 0.5, 0.5, 0.5, 0.5], atol=1e-6)
     qp.lower[0], qp.upper[0] = 0.9, INF  # x0 >= 0.9 but |x0| <= 0.5
     res = qp.solve()
     assert res.status == "infeasible" and res.message and np.all(res.x == 0)
@@ -225,3 +226,26 @@ def test_osqp_stopping_at_its_iteration_limit_is_finished_by_daqp(monkeypatch):
     res = qp.solve()
     assert res.status == "solved" and qp.fallbacks == 1 and "DAQP" in res.message
     assert qp.violation(res.x) < 1e-6
+
+
+def test_osqp_chatter_is_dropped_and_other_output_kept(capsys):
+    """A real OSQP solve with polishing and no active constraint prints its "Polishing not needed"
+    line; inside without_solver_chatter only the other lines get through."""
+    import osqp
+    import scipy.sparse as sp
+
+    from core.solver_output import without_solver_chatter
+
+    def chatty_solve():
+        s = osqp.OSQP()
+        s.setup(sp.csc_matrix(np.eye(2)), np.ones(2), sp.csc_matrix(np.eye(2)), -10 * np.ones(2), 10 * np.ones(2),
+                verbose=False, polishing=True)
+        s.solve()
+
+    chatty_solve()
+    assert "Polishing not needed" in capsys.readouterr().out  # the oracle: OSQP does print it
+    with without_solver_chatter():
+        print("before")
+        chatty_solve()
+        print("after", end="")
+    assert capsys.readouterr().out == "before\nafter"

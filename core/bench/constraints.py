@@ -5,8 +5,12 @@ point-cone constraint (its Jacobian and signed squared distance, eq. 4.23) and t
 constraints of a square region (four Jacobians and distances, eq. 4.8), each including the
 forward kinematics and end-effector Jacobian it needs. Then one full control step of the relaxed
 hold into a square region (kinematics, every Table 4.1 row, the QP solve), timed over a closed-loop
-run from the intermediate point, with OSQP (default) and DAQP. Medians of per-call times, median
-over ``R`` runs; the machine is shared, so expect noise.
+run from the intermediate point (relax level ``place``: the thesis's relaxed hold), with OSQP
+(default) and DAQP, and the peer measured in the same run: one step of pink (``pip install
+pin-pink``, not a dependency of taskrelax) with DAQP on the same Jaco model, a pose task plus pink's
+joint position and velocity limits, from the same start towards the grasp pose above the same
+region (kinematics, the QP and its solve, integration). Without pink the benchmark says so. Medians
+of per-call times, median over ``R`` runs; the machine is shared, so expect noise.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from core.robot import Jaco
 from core.scene import load_scene
 from core.steps import ActionKind, ExecutedAction
 
+PINK_ABSENT = "pink is not installed (pip install pin-pink, with daqp): the peer was not measured"
 THESIS_MS = {"point_cone": 0.0513916, "planes": 0.180781}  # Table 6.4 (C++, i7-8550U), means
 
 
@@ -49,22 +54,15 @@ def _time_constraint(robot: Jaco, constraint, qs: np.ndarray, with_kinematics: b
     return float(np.median(times) * 1e3)
 
 
-def _time_step(scene, robot: Jaco, solver: str, max_steps: int = 1500) -> tuple[float, int, str, float, int]:
-    """Median and 99th percentile (ms) of the relaxed hold's steps, QP rows, how it ended, DAQP fallbacks."""
+def _time_step(scene, robot: Jaco, solver: str, q: np.ndarray, max_steps: int = 1500):
+    """Median and 99th percentile (ms) of the relaxed hold's steps from ``q``, QP rows, how it ended, DAQP
+    fallbacks, and the end-effector poses it went through."""
     world = WorldState.initial(scene)
     world.held = "meat"
-    ctrl = MotionController(scene, robot, params=ControllerParams(solver=solver))
-    hold = ExecutedAction(ActionKind.HOLD, "meat", "inter")
-    q = np.array(scene.robot.home, dtype=float)
-    ctrl.begin(hold, q, world)
-    for _ in range(max_steps):  # bring the arm to the intermediate point first
-        res = ctrl.step(q, world)
-        if res.done:
-            break
-        q = q + res.qdot * ctrl.params.period
+    ctrl = MotionController(scene, robot, params=ControllerParams(solver=solver, relax="place"))
     ctrl.begin(ExecutedAction(ActionKind.RELAXED_HOLD, "meat", "heat"), q, world)
     rows = ctrl._qp.m + ctrl._qp.n
-    times = []
+    times, path = [], []
     clock = time.perf_counter
     for _ in range(max_steps):
         t = clock()
@@ -73,8 +71,64 @@ def _time_step(scene, robot: Jaco, solver: str, max_steps: int = 1500) -> tuple[
         if res.done:
             break
         q = q + res.qdot * ctrl.params.period
+        ee = robot.forward(q)
+        path.append((ee.position.copy(), ee.rotation.copy()))
     t = np.asarray(times) * 1e3
-    return float(np.median(t)), rows, res.status, float(np.percentile(t, 99)), ctrl._qp.fallbacks
+    return float(np.median(t)), rows, res.status, float(np.percentile(t, 99)), ctrl._qp.fallbacks, path
+
+
+def _has_pink() -> bool:
+    try:
+        import pink  # noqa: F401
+        import qpsolvers
+
+        return "daqp" in qpsolvers.available_solvers
+    except ImportError:
+        return False
+
+
+def _start_at_inter(scene, robot: Jaco, max_steps: int = 1500) -> np.ndarray:
+    """Joint angles after the exact hold from home to the intermediate point."""
+    world = WorldState.initial(scene)
+    world.held = "meat"
+    ctrl = MotionController(scene, robot, params=ControllerParams(relax="place"))
+    q = np.array(scene.robot.home, dtype=float)
+    ctrl.begin(ExecutedAction(ActionKind.HOLD, "meat", "inter"), q, world)
+    for _ in range(max_steps):
+        res = ctrl.step(q, world)
+        if res.done:
+            break
+        q = q + res.qdot * ctrl.params.period
+    return q
+
+
+def _time_pink_step(robot: Jaco, q: np.ndarray, path: list[tuple[np.ndarray, np.ndarray]]) -> tuple[float, float, int]:
+    """The peer: median and 99th percentile (ms) of a pink + DAQP step, and its steps.
+
+    pink's FrameTask on the same end-effector frame of the same Pinocchio model with its default
+    limits (the URDF's configuration and velocity limits), tracking ``path``, the end-effector poses
+    our relaxed hold went through, one per step from the same start: the same motion, one pose
+    task. Per step ``set_target``, ``solve_ik`` and ``integrate_inplace`` (which runs the
+    kinematics for the next step), the counterpart of one of our steps.
+    """
+    import pink
+    import pinocchio as pin
+    from pink.tasks import FrameTask
+
+    conf = pink.Configuration(robot.model, robot.model.createData(), robot.configuration(q).copy())
+    task = FrameTask(robot.ee_frame, position_cost=1.0, orientation_cost=1.0)
+    period = ControllerParams().period
+    targets = [pin.SE3(R, p) for p, R in path]
+    times = []
+    clock = time.perf_counter
+    for target in targets:
+        t = clock()
+        task.set_target(target)
+        v = pink.solve_ik(conf, [task], period, solver="daqp")
+        conf.integrate_inplace(v, period)
+        times.append(clock() - t)
+    t = np.asarray(times) * 1e3
+    return float(np.median(t)), float(np.percentile(t, 99)), len(times)
 
 
 def measure(samples: int = 10_000, runs: int = 3, seed: int = 0) -> dict:
@@ -99,7 +153,9 @@ def measure(samples: int = 10_000, runs: int = 3, seed: int = 0) -> dict:
                 c.write(ee, A[i : i + 1], lo[i : i + 1], hi[i : i + 1])
 
     out = {k: [] for k in ("point_cone", "planes", "planes_separate", "point_cone_rows_only", "planes_rows_only",
-                           "fk", "step_osqp", "step_daqp", "p99_osqp", "p99_daqp")}
+                           "fk", "step_osqp", "step_daqp", "p99_osqp", "p99_daqp", "step_pink", "p99_pink")}
+    pink = _has_pink()
+    q_inter = _start_at_inter(scene, robot)
     rows = 0
     status, fallbacks = {}, 0
     for _ in range(runs):
@@ -115,11 +171,16 @@ def measure(samples: int = 10_000, runs: int = 3, seed: int = 0) -> dict:
             t[i] = time.perf_counter() - t0
         out["fk"].append(float(np.median(t) * 1e3))
         for solver in ("osqp", "daqp"):
-            ms, rows, status[solver], p99, fb = _time_step(scene, robot, solver)
+            ms, rows, status[solver], p99, fb, path = _time_step(scene, robot, solver, q_inter)
             out[f"step_{solver}"].append(ms)
             out[f"p99_{solver}"].append(p99)
             fallbacks += fb
-    med = {k: float(np.median(v)) for k, v in out.items()}
+        if pink:
+            ms, p99, _ = _time_pink_step(robot, q_inter, path)
+            out["step_pink"].append(ms)
+            out["p99_pink"].append(p99)
+    med = {k: float(np.median(v)) if v else None for k, v in out.items()}
+    med["pink"] = pink
     med["step_rows"] = rows
     med["step_status"] = status
     med["fallbacks"] = fallbacks
@@ -137,7 +198,10 @@ def main(argv: list[str] | None = None) -> int:
     m = measure(args.samples, args.runs)
     if args.json:
         print(json.dumps({"point_cone_ms": round(m["point_cone"], 5), "planes_ms": round(m["planes"], 5),
-                          "step_ms": round(m["step_osqp"], 5), "step_rows": m["step_rows"]}))
+                          "step_ms": round(m["step_osqp"], 5), "step_daqp_ms": round(m["step_daqp"], 5),
+                          "step_rows": m["step_rows"],
+                          "peer_pink_daqp_ms": round(m["step_pink"], 5) if m["pink"] else None,
+                          "peer": "pink + DAQP, pose task and joint limits" if m["pink"] else PINK_ABSENT}))
         return 0
     ratio = m["planes"] / m["point_cone"]
     print(f"constraint cost, median of {args.samples} random configurations (x{args.runs} runs), ms per call")
@@ -153,4 +217,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  OSQP {m['step_osqp']:.4f} ms (99th percentile {m['p99_osqp']:.3f})   "
           f"DAQP {m['step_daqp']:.4f} ms (99th percentile {m['p99_daqp']:.3f})")
     print(f"  runs ended: {m['step_status']}; OSQP solves finished by DAQP: {m['fallbacks']}")
+    if m["pink"]:
+        verdict = "no slower than" if m["step_osqp"] <= m["step_pink"] else "slower than"
+        print(f"peer, same run: pink + DAQP step (pose task + joint limits, same Jaco) {m['step_pink']:.4f} ms "
+              f"(99th percentile {m['p99_pink']:.3f}); our OSQP step is {verdict} it ({m['step_osqp'] / m['step_pink']:.2f}x)")
+    else:
+        print(f"peer: {PINK_ABSENT}")
     return 0
