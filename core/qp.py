@@ -78,6 +78,8 @@ class ControlQP:
         self.box_lo, self.box_hi = self._l[:n], self._u[:n]
         self.lower, self.upper = self._l[n:], self._u[n:]
         self.relaxed_rows = 0
+        self._norms = np.zeros(n_rows)
+        self._norms_col = self._norms[:, None]
         cols = np.concatenate([np.full(j + 1, j) for j in range(n)])
         rows = np.concatenate([np.arange(j + 1) for j in range(n)])
         self._triu = (rows, cols)  # CSC order of the upper triangle of H
@@ -93,14 +95,22 @@ class ControlQP:
         lo, hi = self._l, self._u
         np.maximum(hi[: self.n], lo[: self.n], out=hi[: self.n])  # box: velocity limits win over a joint limit
         if self.m:
-            norms = np.einsum("ij,ij->i", self.W, self.W)
+            norms = self._norms
+            np.einsum("ij,ij->i", self.W, self.W, out=norms)
             zero = norms < ZERO_ROW
             if zero.any():
                 self.relaxed_rows = int(np.count_nonzero(zero & ((self.lower > 0) | (self.upper < 0))))
                 self.lower[zero] = np.minimum(self.lower[zero], 0.0)
                 self.upper[zero] = np.maximum(self.upper[zero], 0.0)
+                norms[zero] = 1.0
             else:
                 self.relaxed_rows = 0
+            # unit rows: the same constraints, and the solver's tolerance means one velocity along every
+            # row's normal (a squared-distance or cone row would otherwise count in its own units)
+            np.sqrt(norms, out=norms)
+            self.W /= self._norms_col
+            np.divide(self.lower, norms, out=self.lower, where=self.lower > -BIG)
+            np.divide(self.upper, norms, out=self.upper, where=self.upper < BIG)
         # only the box can hold bounds beyond +-BIG (a joint limit of +-INF scaled by its gain); rows use INF
         np.maximum(lo[: self.n], -BIG, out=lo[: self.n])
         np.minimum(hi[: self.n], BIG, out=hi[: self.n])
