@@ -15,6 +15,7 @@ import sys
 import threading
 import time
 
+from core.solver_output import without_solver_chatter
 from studio.panels import SPEEDS
 
 log = logging.getLogger("studio")
@@ -85,7 +86,8 @@ def main(argv: list[str] | None = None) -> int:
              port, scene.name, scene.region_shape)
 
     try:
-        studio.serve(stop)
+        with without_solver_chatter():  # OSQP's "Polishing not needed" lines (core.solver_output)
+            studio.serve(stop)
     finally:
         studio.close()
         server.stop()

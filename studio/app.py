@@ -532,7 +532,8 @@ class Studio:
             try:
                 runner = self.runner_factory(self.scene, self.plan, self.start_positions, self.region_centres,
                                              placement=self.plan_placement,
-                                             planning=self.outcome.result if self.outcome is not None else None)
+                                             planning=self.outcome.result if self.outcome is not None else None,
+                                             relax=self.ui.relax.value)
             except ExecutionUnavailable as e:
                 raise Refused(f"cannot execute: {e}") from None
             trace = getattr(runner, "trace", None)

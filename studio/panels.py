@@ -11,6 +11,9 @@ from dataclasses import dataclass
 
 import viser
 
+from core.actions import RELAX_LEVELS
+from core.params import ControllerParams
+
 from core.scene import Scene
 from studio import fragments
 from studio.tasks import CUSTOM, preset_titles
@@ -75,6 +78,8 @@ class Panels:
     """The Plots tab (a ``GuiTabHandle``): :class:`studio.plots.LivePlots` fills it."""
     scene_tab: object
     """The Scene tab: :func:`studio.editor_panel.build_editor` fills it."""
+    relax: viser.GuiDropdownHandle = None
+    """Relax level of the next run (``core.actions.RELAX_LEVELS``): the thesis's one relaxed step, or all."""
 
 
 def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panels:
@@ -110,6 +115,9 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
         speed_dd = gui.add_dropdown(
             "Speed", [f"{s:g}×" for s in SPEEDS], initial_value=f"{speed:g}×", hint="simulated seconds per wall-clock second"
         )
+        relax = gui.add_dropdown("Relax", list(RELAX_LEVELS), initial_value=ControllerParams.relax,
+                                 hint="place: only the hold into the target region (the thesis); all: every step "
+                                 "that can be relaxed (the next Run)")
         run_status = gui.add_html(fragments.run_status("idle", "choose a task and press Plan"))
         replan = gui.add_button("Plan again from the current state", icon=viser.Icon.ROUTE)
         with gui.add_folder("Downloads", expand_by_default=True):
@@ -140,5 +148,5 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
         preset, sentence, formula, task_error, propositions, prune, plan, cancel, progress, planning_text, plan_view,
         run, pause, step, reset, speed_dd, run_status, replan, downloads,
         regions, show_trunk, show_trail, drag_mode, rich_lighting, detailed_look, prims,
-        show_pruned, automaton, plots_tab, scene_tab,
+        show_pruned, automaton, plots_tab, scene_tab, relax=relax,
     )

@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from core.controller import MotionController
 from core.executor import Executor, cone_angle
-from core.taskloop import TaskLoop
+from core.params import ControllerParams
 from core.scene import Scene
 from core.sim.world import SimWorld
-from core.steps import ActionKind
+from core.taskloop import TaskLoop
 from studio.execution import Snapshot
 
 UPRIGHT = np.array([1.0, 0.0, 0.0, 0.0])
@@ -29,8 +30,10 @@ class ExecutionUnavailable(RuntimeError):
 
 def make_runner(scene: Scene, plan, start_positions: dict[str, np.ndarray] | None = None,
                 region_centres: dict[str, np.ndarray] | None = None,
-                placement: dict[str, str] | None = None, planning=None) -> "ExecutorRunner":
-    """A runner for ``plan`` with objects at ``start_positions`` and regions at ``region_centres``.
+                placement: dict[str, str] | None = None, planning=None,
+                relax: str = ControllerParams.relax) -> "ExecutorRunner":
+    """A runner for ``plan`` with objects at ``start_positions`` and regions at ``region_centres``, at
+    relax level ``relax`` (``core.actions.RELAX_LEVELS``).
 
     ``placement`` (object -> location) is where the plan starts, when it was planned from a moved
     state (``plan_task(..., placement=...)``); the scene's initial placement otherwise. With
@@ -43,10 +46,11 @@ def make_runner(scene: Scene, plan, start_positions: dict[str, np.ndarray] | Non
             world.move_region(name, c)
         for name, p in (start_positions or {}).items():
             world.move_object(name, p, UPRIGHT)
+        controller = MotionController(scene, params=ControllerParams(relax=relax))
         if planning is not None and planning.plan is plan:
-            executor = TaskLoop(scene, planning, world=world, record=True)
+            executor = TaskLoop(scene, planning, world=world, controller=controller, record=True)
         else:
-            executor = Executor.from_plan(scene, plan, world=world, record=True)
+            executor = Executor.from_plan(scene, plan, world=world, controller=controller, record=True)
     except Exception as e:
         raise ExecutionUnavailable(f"building the MuJoCo world failed: {type(e).__name__}: {e}") from e
     if placement:
@@ -97,7 +101,7 @@ class ExecutorRunner:
         moving = action is not None and ex._started and not action.kind.is_gripper and ex.failure is None
         ee_pos, ee_rot = world.ee_pose()
         res = ex.last
-        roi = ctrl.region_of_interest if (moving and action.kind is ActionKind.RELAXED_HOLD) else None
+        roi = ctrl.region_of_interest if moving else None  # every relaxed step's, drawn like the relaxed hold's trunk
         uses_cone = moving and any(type(c).__name__ == "ApproachCone" for c in ctrl.constraints)
         return Snapshot(
             time=world.time,

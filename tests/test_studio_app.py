@@ -331,3 +331,28 @@ def test_detailed_look_toggle_switches_materials_and_grid(studio):
     studio.set_detailed_look(False)
     assert all(m.material == "toon3" for m in [*h.boxes, *h.regions.values(), *studio.robot_view.meshes])
     assert not h.grid.visible
+
+
+def test_the_relax_level_is_a_choice_and_relaxed_steps_draw_their_region(studio):
+    """Run tab: Relax place|all picks the controller's level for the next run; at level all the
+    post-grasp hold rises in its column, drawn like the relaxed hold's trunk."""
+    assert studio.ui.relax.value == "all" and set(studio.ui.relax.options) == {"place", "all"}
+    plan(studio, THESIS_TASKS[0].formula)
+    lift = next(i for i, a in enumerate(studio.plan.actions) if a.kind.value == "post_grasp_hold")
+    studio.ui.relax.value = "all"
+    while studio.live is None or studio.live.snapshot().action_index < lift:
+        studio.commands["step"]()
+        wait_for(lambda: studio.machine.phase is Phase.PAUSED, what="one action", studio=studio)
+    assert studio.live.runner.executor.controller.params.relax == "all"
+    studio.set_speed("0.25×")
+    studio.commands["run"]()
+    wait_for(lambda: studio.live.snapshot().region_of_interest is not None, 30, "the relaxed post-grasp hold")
+    studio.tick()
+    studio.commands["pause"]()
+    assert studio.live.snapshot().action_index == lift
+    assert studio.stage.trunk_handle is not None
+    studio.commands["reset"]()
+    studio.ui.relax.value = "place"
+    studio.commands["step"]()
+    wait_for(lambda: studio.machine.phase is Phase.PAUSED, what="one action", studio=studio)
+    assert studio.live.runner.executor.controller.params.relax == "place"
