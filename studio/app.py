@@ -197,11 +197,13 @@ class Studio:
             "pause": g(self.press_pause),
             "step": g(self.press_step),
             "reset": g(self.press_reset),
+            "person": g(lambda: self.move_by_hand(ui.person["object"].value, ui.person["to"].value)),
         }
         """Every button press, guarded: what the page and the tests call."""
         for name, button in [("plan", ui.plan), ("replan", ui.replan), ("cancel", ui.cancel), ("run", ui.run),
                              ("pause", ui.pause), ("step", ui.step), ("reset", ui.reset)]:
             button.on_click(lambda _, name=name: self.commands[name]())
+        ui.person["move"].on_click(lambda _: self.commands["person"]())
         for kind, button in ui.downloads.items():
             button.on_click(g(lambda event, kind=kind: self.send_download(kind, event.client)))
         ui.preset.on_update(g(lambda _: self.choose_preset(ui.preset.value)))
@@ -289,6 +291,8 @@ class Studio:
         self.plan, self.outcome, self.automata, self._svg = None, None, {}, None
         robot_changed = meaning_of_robot(scene) != meaning_of_robot(self.scene)
         self.scene = scene
+        self.ui.person["object"].options = scene.object_names or ("-",)
+        self.ui.person["to"].options = scene.location_names or ("-",)
         if robot_changed:
             self.robot = Jaco.from_scene(scene)
             self.robot_view.robot = self.robot
@@ -652,8 +656,11 @@ class Studio:
         elif report.status == "done":
             self.machine.fire(Event.DONE)
             t = self.live.sim_time if self.live else 0.0
-            self._say_run("succeeded", f"the task is done: {len(self.plan.actions)} actions in {t:.1f} simulated seconds",
-                          report.message)
+            said = list(getattr(getattr(self.live.runner, "executor", None), "messages", ())) if self.live else []
+            done = sum(1 for r in getattr(getattr(self.live.runner, "executor", None), "records", ()) if r.status == "done") \
+                if self.live else len(self.plan.actions)
+            self._say_run("succeeded", f"the task is done: {done} actions in {t:.1f} simulated seconds",
+                          " · ".join([report.message, *said]))
         elif report.status == "failed":
             self.machine.fire(Event.FAIL)
             self._say_run("failed", report.message or "the run failed",
@@ -684,16 +691,32 @@ class Studio:
         for g in self.handles.region_gizmos.values():
             g.visible = visible
 
+    def move_by_hand(self, name: str, location: str) -> None:
+        """A person puts object ``name`` down upright at the centre of ``location`` (the Run tab's
+        "A person moves an object"): the same as a drag that ends there."""
+        if name not in self.scene.object_names:
+            raise Refused(f"no object {name!r} to move; objects: {', '.join(self.scene.object_names) or 'none'}")
+        if location not in self.scene.location_names:
+            raise Refused(f"no location {location!r}; locations: {', '.join(self.scene.location_names)}")
+        if self.live is not None and getattr(self.live.runner, "executor", None) is not None:
+            if name == self.live.runner.executor.held:
+                raise Refused(f"the {name} is in the gripper: drag another object, or wait until it is placed")
+        c = self.region_centres.get(location)
+        c = np.asarray(c if c is not None else self.scene.location(location).center, dtype=float)
+        self._put_object(name, np.array([c[0], c[1], self.scene.table_top + self.scene.object_size / 2]), final=True)
+
     def drag_object(self, name: str, event) -> None:
         """A transform handle moved object ``name``: the world follows at once (clamped to the table)."""
-        p = _finite_position(event, f"the {name}")
+        self._put_object(name, _finite_position(event, f"the {name}"), final=getattr(event, "phase", "update") == "end")
+
+    def _put_object(self, name: str, p: np.ndarray, final: bool) -> None:
         table = self.scene.table
         half = self.scene.object_size / 2  # the whole cuboid stays on the table
         lo, hi = table.center[:2] - table.size[:2] / 2 + half, table.center[:2] + table.size[:2] / 2 - half
         xy = np.clip(p[:2], lo, hi)
         z = self.scene.table_top + half
         pos = np.array([xy[0], xy[1], max(float(p[2]), z)])
-        if getattr(event, "phase", "update") == "end":
+        if final:
             self.stage.dragging.discard(name)
         else:
             self.stage.dragging.add(name)

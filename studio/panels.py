@@ -7,7 +7,7 @@ automaton drawing and the live plots.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import viser
 
@@ -80,6 +80,9 @@ class Panels:
     """The Scene tab: :func:`studio.editor_panel.build_editor` fills it."""
     relax: viser.GuiDropdownHandle = None
     """Relax level of the next run (``core.actions.RELAX_LEVELS``): the thesis's one relaxed step, or all."""
+    person: dict = field(default_factory=dict)
+    """The Run tab's "A person moves" controls: ``object`` and ``to`` dropdowns, ``move`` button
+    (what a drag does, to an exact place: during a run the task loop replans)."""
 
 
 def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panels:
@@ -120,6 +123,13 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
                                  "that can be relaxed (the next Run)")
         run_status = gui.add_html(fragments.run_status("idle", "choose a task and press Plan"))
         replan = gui.add_button("Plan again from the current state", icon=viser.Icon.ROUTE)
+        with gui.add_folder("A person moves an object", expand_by_default=False):
+            person = {
+                "object": gui.add_dropdown("Object", scene.object_names or ("-",)),
+                "to": gui.add_dropdown("To", scene.location_names or ("-",)),
+                "move": gui.add_button("Put it there by hand", icon=viser.Icon.HAND_GRAB,
+                                       hint="as a drag: during a run the robot observes the change and replans"),
+            }
         with gui.add_folder("Downloads", expand_by_default=True):
             downloads = {kind: gui.add_button(label, icon=viser.Icon.DOWNLOAD, hint=hint)
                          for kind, (label, hint) in DOWNLOADS.items()}
@@ -148,5 +158,5 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
         preset, sentence, formula, task_error, propositions, prune, plan, cancel, progress, planning_text, plan_view,
         run, pause, step, reset, speed_dd, run_status, replan, downloads,
         regions, show_trunk, show_trail, drag_mode, rich_lighting, detailed_look, prims,
-        show_pruned, automaton, plots_tab, scene_tab, relax=relax,
+        show_pruned, automaton, plots_tab, scene_tab, relax=relax, person=person,
     )

@@ -356,3 +356,21 @@ def test_the_relax_level_is_a_choice_and_relaxed_steps_draw_their_region(studio)
     studio.commands["step"]()
     wait_for(lambda: studio.machine.phase is Phase.PAUSED, what="one action", studio=studio)
     assert studio.live.runner.executor.controller.params.relax == "place"
+
+
+def test_a_person_moves_an_object_from_the_run_tab_and_the_run_replans(studio):
+    plan(studio, THESIS_TASKS[0].formula)
+    studio.commands["run"]()
+    wait_for(lambda: studio.live is not None and studio.live.sim_time > 0.5, 60, "the run to start", studio=studio)
+    studio.ui.person["object"].value = "salad"
+    studio.ui.person["to"].value = "pers2"
+    studio.commands["person"]()
+    wait_for(lambda: studio.machine.phase in (Phase.SUCCEEDED, Phase.FAILED), 240, "the end of the run", studio=studio)
+    loop = studio.live.runner.executor
+    assert studio.machine.phase is Phase.SUCCEEDED, studio.ui.run_status.content
+    assert "the salad was moved from wait to pers2 by hand" in loop.replans[0]["cause"]
+    assert not any(t["object"] == "salad" for t in loop.replans[0]["transfers"])
+    # a bad choice is refused with the reason, the server goes on
+    studio.ui.person["to"].value = "nowhere"
+    studio.commands["person"]()
+    assert "no location &#x27;nowhere&#x27;" in studio.ui.run_status.content

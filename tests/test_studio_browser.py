@@ -96,3 +96,33 @@ def test_plan_and_run_task_1_to_success(studio_url, browser):
     assert "the task is done" in page.locator("[data-studio=run-status]").inner_text()
     page.screenshot(path=str(SHOTS / "task1-succeeded.png"))
     page.close()
+
+
+def _pick(page, index: int, option: str) -> None:
+    """Open the ``index``-th visible select of the open tab and click ``option``."""
+    page.locator("input[role=combobox]:visible").nth(index).click()
+    page.get_by_role("option", name=option, exact=True).click()
+
+
+def test_a_person_moves_an_object_mid_run_and_the_page_reports_the_replan(studio_url, browser):
+    page = open_page(browser, studio_url)
+    choose_task(page, "Task 1")
+    from playwright.sync_api import expect
+
+    expect(page.locator("textarea").first).to_have_value(THESIS_TASKS[0].formula, timeout=10_000)
+    page.get_by_role("button", name="Plan", exact=True).click()
+    page.locator("[data-studio=plan]").wait_for(timeout=30_000)
+    page.get_by_role("tab", name="Run").click()
+    page.get_by_role("button", name="Run", exact=True).click()
+    page.locator("[data-studio=run-status][data-phase=running]").wait_for(timeout=20_000)
+    page.get_by_role("button", name="Pause", exact=True).click()  # the run at 8x would end before the clicks
+    page.locator("[data-studio=run-status][data-phase=paused]").wait_for(timeout=20_000)
+    page.get_by_text("A person moves an object").click()
+    _pick(page, 2, "meat")  # after the Speed and Relax selects; the robot moves the meat last
+    _pick(page, 3, "heat")
+    page.get_by_role("button", name="Put it there by hand").click()
+    page.get_by_role("button", name="Run", exact=True).click()
+    page.locator("[data-studio=run-status][data-phase=succeeded]").wait_for(timeout=150_000)
+    status = page.locator("[data-studio=run-status]").inner_text()
+    assert "the meat was moved from prep to heat by hand" in status and "replanned" in status, status
+    page.close()
