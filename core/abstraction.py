@@ -20,7 +20,7 @@ validation use it. The fast search in :mod:`core.product` implements the same gr
 from __future__ import annotations
 
 from enum import Enum
-from math import perm
+from math import comb
 from typing import Iterable, NamedTuple
 
 from core.scene import INTER, Scene
@@ -62,6 +62,21 @@ class Node(NamedTuple):
         return f"{self.action.value.upper()}(ee={self.ee}, held={held}, [{', '.join(self.placement)}])"
 
 
+def placements(capacities: list[int], n: int) -> int:
+    """Ways to put ``n`` distinct objects into locations of the given capacities (objects sharing a
+    location are not ordered: a placement maps each object to a location). With every capacity 1
+    it is P(m, n) = m! / (m - n)!; this is how the abstraction counts its states."""
+    ways = [1] + [0] * n  # ways[k]: k objects placed in the locations seen so far
+    for cap in capacities:
+        nxt = [0] * (n + 1)
+        for k, w in enumerate(ways):
+            if w:
+                for j in range(0, min(cap, n - k) + 1):
+                    nxt[k + j] += w * comb(n - k, j)
+        ways = nxt
+    return ways[n]
+
+
 class PlacementError(ValueError):
     """A placement override that is not a valid placement of the scene's objects."""
 
@@ -91,6 +106,9 @@ class Abstraction:
         self.loose: tuple[str, ...] = tuple(o for o in self.objects if o in set(loose))
         self.placeable: frozenset[str] = frozenset(scene.location_names)
         """Locations an object may be placed into (the scene's regions, not the loose ones)."""
+        self.capacity: dict[str, int] = {loc.name: loc.capacity for loc in scene.locations}
+        """How many objects each location holds at once (§7.2; loose locations hold their object)."""
+        self.capacity.update({loose_location(o): 1 for o in self.loose})
         self.locations: tuple[str, ...] = (*scene.location_names, *(loose_location(o) for o in self.loose))
         self.all_locations: tuple[str, ...] = (*self.locations, INTER)
         self.label_of: dict[str, str | None] = {loc.name: loc.label for loc in scene.locations}
@@ -145,9 +163,13 @@ class Abstraction:
                 raise PlacementError(f"the {o} is at {loc!r} but it is not the held object (held: {held or 'none'})")
             if loc not in self.label_of or (is_loose_location(loc) and loc != loose_location(o)):
                 raise PlacementError(f"{o} at unknown location {loc!r}; valid: {', '.join(self.scene.location_names)} or {LOOSE}")
-            if loc in seen:
-                raise PlacementError(f"{o} and {seen[loc]} are both at {loc} (one object per location)")
-            seen[loc] = o
+            here = seen.setdefault(loc, [])
+            if len(here) >= self.capacity[loc]:
+                cap = self.capacity[loc]
+                if cap == 1:
+                    raise PlacementError(f"{o} and {here[0]} are both at {loc} (one object per location)")
+                raise PlacementError(f"{o}, {', '.join(here)} are all at {loc}, which holds {cap} objects")
+            here.append(o)
             out.append(loc)
         return tuple(out)
 
@@ -168,10 +190,11 @@ class Abstraction:
         a, loc, held, pl = v
         out: list[Node] = []
         if a is Motion.GRASP:
-            # rule 1: grasp the object at the end-effector location; it goes to inter (the gripper)
-            if loc in pl:
-                i = pl.index(loc)
-                out.append(Node(Motion.HOLD, loc, self.objects[i], pl[:i] + (INTER,) + pl[i + 1 :]))
+            # rule 1: grasp an object at the end-effector location (any of them in a shared region);
+            # it goes to inter (the gripper)
+            for i, where in enumerate(pl):
+                if where == loc:
+                    out.append(Node(Motion.HOLD, loc, self.objects[i], pl[:i] + (INTER,) + pl[i + 1 :]))
         elif a is Motion.HOLD:
             # rule 2: hold to an adjacent location
             out.extend(Node(Motion.HOLD, l2, held, pl) for l2 in self.adjacent(loc))
@@ -179,8 +202,8 @@ class Abstraction:
             if loc in self.placeable:
                 out.append(Node(Motion.PLACE, loc, held, pl))
         elif a is Motion.PLACE:
-            # rule 4: the location must be free of other objects; the held object lands there
-            if loc not in pl:
+            # rule 4: the location must have room (capacity 1: free of other objects); the held object lands there
+            if pl.count(loc) < self.capacity[loc]:
                 i = self._index[held]
                 out.append(Node(Motion.MOVE, loc, None, pl[:i] + (loc,) + pl[i + 1 :]))
         else:
@@ -207,14 +230,16 @@ class Abstraction:
     def node_count(self) -> int:
         """Number of nodes reachable from v0 (closed form, checked against BFS in the tests).
 
-        With m locations and n < m objects every placement is reachable: MOVE nodes at m+1 and
-        GRASP nodes at m end-effector locations over P(m, n) placements, HOLD (m+1) and PLACE (m)
-        nodes over n * P(m, n-1) placements with one object held.
+        With room for at least one object more than there are, every placement is reachable: MOVE
+        nodes at m+1 and GRASP nodes at m end-effector locations over the placements of the n
+        objects (:func:`placements`; P(m, n) with one object per location), HOLD (m+1) and PLACE
+        (m) nodes over n times the placements of n-1 objects with one held.
         """
         m, n = len(self.locations), len(self.objects)
-        if n >= m or self.loose:
+        if self.loose or n > sum(self.capacity.values()) - 1:
             return self.bfs_node_count()
-        return (2 * m + 1) * (perm(m, n) + n * perm(m, n - 1))
+        caps = [self.capacity[loc] for loc in self.locations]
+        return (2 * m + 1) * (placements(caps, n) + n * placements(caps, n - 1))
 
     def bfs_node_count(self, limit: int | None = None) -> int:
         """Number of nodes reachable from v0 by breadth-first search (up to ``limit``)."""

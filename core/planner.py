@@ -323,13 +323,17 @@ def _impossibility(pos: int, automaton: Automaton, abstraction: Abstraction) -> 
             return f"the {obj} in two places at once ({' and '.join(labs)})"
     for lab, objs in by_label.items():
         objs = sorted(objs, key=abstraction.objects.index)  # scene order, whatever Spot's proposition order
-        cap = sum(1 for loc in abstraction.locations if abstraction.label_of[loc] == lab)
+        locs = [loc for loc in abstraction.locations if abstraction.label_of[loc] == lab]
+        cap = sum(abstraction.capacity[loc] for loc in locs)
         if len(objs) > cap:
-            where = "one location" if cap == 1 else f"{cap} locations"
             names = " and ".join(f"the {o}" for o in objs) if len(objs) == 2 else ", ".join(objs)
-            return f"{names} {'both' if len(objs) == 2 else 'all'} at {lab}, which has only {where}"
-    if len(by_obj) > 0 and sum(len(v) for v in by_obj.values()) > len(abstraction.locations):
-        return "more objects placed than there are locations"
+            if cap == len(locs):  # one object per location
+                where = "one location" if cap == 1 else f"{cap} locations"
+                return f"{names} {'both' if len(objs) == 2 else 'all'} at {lab}, which has only {where}"
+            where = locs[0] if len(locs) == 1 else f"the {len(locs)} {lab} locations"
+            return f"{len(objs)} objects into {where}, which hold{'s' if len(locs) == 1 else ''} {cap} ({names})"
+    if len(by_obj) > 0 and sum(len(v) for v in by_obj.values()) > sum(abstraction.capacity.values()):
+        return "more objects placed than the locations hold"
     return None
 
 

@@ -132,12 +132,14 @@ class Heuristic:
     macro edges cost exactly what the real ones do: grasping the object placed last costs 2, any
     other 4 (3 from ``inter``); putting the object back costs 2 and restores its bit, carrying it
     elsewhere costs 4 and gives it any of its bits or none. Letters that put more objects on a
-    label than it has locations are dropped. Every real macro edge maps onto a relaxed one of equal
+    label than its locations hold (the sum of their capacities) are dropped. Every real macro edge maps onto a relaxed one of equal
     cost, so exact relaxed distances (backward Dijkstra over the relaxed nodes reachable from the
     start) form a consistent heuristic, and a start with no relaxed path proves there is no plan.
     A replan holding an object at ``inter`` starts in a kind of its own (placing costs 3 from
     there); a start with the end-effector at a location without object takes ``aux = n`` (grasps
-    cost 3 there instead of 4: still a lower bound).
+    cost 3 there instead of 4: still a lower bound). With regions that hold several objects, an
+    object whose letter bits say it may lie in the same such region as the object placed last is
+    grasped at cost 2 too.
     """
 
     def __init__(self, enc: "_Encoding", start: tuple[int, int, int, int], limit: int = 200_000, watch: "_Watch | None" = None):
@@ -172,10 +174,14 @@ class Heuristic:
                     label_mask[lab] = label_mask.get(lab, 0) | b
         caps = []
         for lab, mk in label_mask.items():
-            c = sum(1 for loc in enc.abs.locations if enc.abs.label_of[loc] == lab)
+            c = sum(enc.abs.capacity[loc] for loc in enc.abs.locations if enc.abs.label_of[loc] == lab)
             if mk.bit_count() > c:
                 caps.append((mk, c))
 
+        # regions that hold several objects: the letter bits each object has there (an object
+        # grasped from where the last one was placed costs 2 if both may lie in one such region)
+        shared = [[enc.bits[i][j] for i in range(n)] for j, loc in enumerate(enc.abs.locations)
+                  if enc.abs.capacity[loc] > 1]
         GOAL = -1
         MISS = -2
         delta = aut._delta  # the automaton's transition cache, filled by step() on a miss
@@ -239,6 +245,9 @@ class Heuristic:
                 if ph == 0:
                     if aux < n:
                         grasps = ((aux, 1),)
+                        if shared:  # objects that may lie in the same shared region: grasped as cheaply
+                            grasps += tuple((j, 1) for j in range(n) if j != aux and any(
+                                x & obj_mask[aux] == ba[aux] and x & obj_mask[j] == ba[j] for ba in shared))
                         out.append((zx * A) << 3 | 2)
                         out.append(0)
                     else:
@@ -432,6 +441,7 @@ def search(
         watch.done(0)
         return SearchResult("no_plan", explored=0, extra={"relaxation": True})
     placeable = [j for j, loc in enumerate(abstraction.locations) if loc in abstraction.placeable]
+    cap = [abstraction.capacity[loc] for loc in abstraction.locations]
 
     powB = [B**i for i in range(n)]
     code0 = sum(j * powB[i] for i, j in enumerate(pl0))
@@ -521,7 +531,7 @@ def search(
                 # object i just grasped at e: carry it to a free location d, PLACE, MOVE (empty) at d
                 i = pl.index(inter)
                 for d in placeable:
-                    if d in pl:
+                    if pl.count(d) >= cap[d]:
                         continue
                     hops = 1 if d == e else (2 if e == inter else 3)
                     zz, c = z, g

@@ -47,12 +47,20 @@ class ObjectSpec:
 
 @dataclass(frozen=True)
 class Location:
-    """A location of interest with its label; ``center`` is on the table top (None: planning only)."""
+    """A location of interest with its label; ``center`` is on the table top (None: planning only).
+
+    ``capacity`` objects fit in its region at once (thesis §7.2: regions that hold several objects;
+    1 in the thesis). ``square_side`` / ``circle_radius`` are its own region sizes (None: the
+    scene's ``[regions]`` values; use :meth:`Scene.side_of` and :meth:`Scene.radius_of`).
+    """
 
     name: str
     label: str
     center: np.ndarray | None = None
     colour: str = "#888888"
+    capacity: int = 1
+    square_side: float | None = None
+    circle_radius: float | None = None
 
 
 @dataclass(frozen=True)
@@ -180,6 +188,38 @@ class Scene:
         """Side (square) or radius (circle) of the regions in force."""
         return self.square_side if self.region_shape == "square" else self.circle_radius
 
+    # ---- per-location sizes and capacities (§7.2) -----------------------------------------------
+    def side_of(self, location: str) -> float:
+        """Side L of ``location``'s square region (its own, else the scene's)."""
+        loc = self.location(location)
+        return self.square_side if loc.square_side is None else loc.square_side
+
+    def radius_of(self, location: str) -> float:
+        """Radius R of ``location``'s circular region (its own, else the scene's)."""
+        loc = self.location(location)
+        return self.circle_radius if loc.circle_radius is None else loc.circle_radius
+
+    def region_size_of(self, location: str) -> float:
+        """Side (square) or radius (circle) of ``location``'s region in the shape in force."""
+        return self.side_of(location) if self.region_shape == "square" else self.radius_of(location)
+
+    def target_side_of(self, location: str) -> float:
+        """Relaxed target square side L_d = L - l*sqrt(2) of ``location`` (§6.3.1)."""
+        return self.side_of(location) - self.object_size * math.sqrt(2.0)
+
+    def target_radius_of(self, location: str) -> float:
+        """Relaxed target disk radius r_d = R - l*sqrt(2)/2 of ``location`` (§6.3.1)."""
+        return self.radius_of(location) - self.object_size * math.sqrt(2.0) / 2.0
+
+    def capacity_of(self, location: str) -> int:
+        """How many objects ``location``'s region holds at once."""
+        return self.location(location).capacity
+
+    @property
+    def shared_regions(self) -> bool:
+        """Whether some region holds more than one object."""
+        return any(loc.capacity > 1 for loc in self.locations)
+
     @property
     def has_geometry(self) -> bool:
         return self.robot is not None and all(loc.center is not None for loc in self.locations)
@@ -198,11 +238,60 @@ class Scene:
         """The same scene with square or circular regions."""
         if shape not in REGION_SHAPES:
             raise SceneError(f"regions must be one of {', '.join(REGION_SHAPES)}, not {shape!r}")
-        return dataclasses.replace(self, region_shape=shape)
+        scene = dataclasses.replace(self, region_shape=shape)
+        overlap = region_overlap(scene)
+        if overlap:
+            raise SceneError(f"{self.source or self.name}: with {shape} regions {overlap}")
+        return scene
 
     def task(self, title: str) -> TaskPreset | None:
         """The preset titled ``title``, or None."""
         return next((t for t in self.tasks if t.title == title), None)
+
+
+# ---- shared regions: packing bounds and overlap (§7.2) ------------------------------------------
+
+_CIRCLE_PACKING = (1.0, 2.0, 2.1547, 2.4142, 2.7013, 3.0, 3.0, 3.3048, 3.6131, 3.8130)
+"""Smallest radius ratio R/rho holding n = 1..10 equal disks of radius rho (known optimal packings)."""
+
+
+def square_fit(side: float, size: float) -> int:
+    """How many cuboids of side ``size`` surely fit in a square region of side ``side``, whatever
+    their yaw: each needs a disk of radius rho = size*sqrt(2)/2 (its half-diagonal); centres on a
+    grid of pitch 2*rho within the square shrunk by rho give k*k of them, k = floor((side - 2 rho) /
+    (2 rho)) + 1. A safe bound (a denser packing may exist), the one the validation uses."""
+    d = size * math.sqrt(2.0)
+    if side < d:
+        return 0
+    k = int(math.floor((side - d) / d + 1e-9)) + 1
+    return k * k
+
+
+def circle_fit(radius: float, size: float) -> int:
+    """How many cuboids of side ``size`` surely fit in a circular region of radius ``radius``: equal
+    disks of radius rho = size*sqrt(2)/2 in a circle, by the known optimal packings for n <= 10
+    (R >= ratio(n) * rho), and the square grid bound beyond."""
+    rho = size * math.sqrt(2.0) / 2.0
+    n = sum(1 for ratio in _CIRCLE_PACKING if radius >= ratio * rho - 1e-9)
+    if n == len(_CIRCLE_PACKING):
+        n = max(n, square_fit(radius * math.sqrt(2.0), size))
+    return n
+
+
+def region_overlap(scene: "Scene") -> str | None:
+    """A sentence naming two regions that overlap in the shape in force, or None."""
+    locs = [loc for loc in scene.locations if loc.center is not None]
+    for i, a in enumerate(locs):
+        for b in locs[i + 1 :]:
+            d = a.center[:2] - b.center[:2]
+            if scene.region_shape == "square":
+                reach = (scene.side_of(a.name) + scene.side_of(b.name)) / 2.0
+                hit = abs(d[0]) < reach - 1e-9 and abs(d[1]) < reach - 1e-9
+            else:
+                hit = float(np.hypot(*d)) < scene.radius_of(a.name) + scene.radius_of(b.name) - 1e-9
+            if hit:
+                return f"the regions of {a.name} and {b.name} overlap: move their centres apart or make them smaller"
+    return None
 
 
 # ---- loading ---------------------------------------------------------------------------------
@@ -345,19 +434,36 @@ def scene_from_dict(data: dict, source: str = "<scene>", allow_empty: bool = Fal
             r.fail(key, f"bad location name {lname!r}: use letters, digits and _, and not {INTER!r}")
         if not isinstance(ld, dict):
             r.fail(key, "must be a table with at least `label`")
-        r.unknown(ld, key, {"label", "center", "colour"})
+        r.unknown(ld, key, {"label", "center", "colour", "capacity", "square_side", "circle_radius"})
         label = r.string(ld, f"{key}.label", pattern=_NAME, what="a label name (letters, digits, _)")
         center = None
         if "center" in ld:
             xy = r.vector(ld, f"{key}.center", 2)
             center = np.array([xy[0], xy[1], 0.0])
-        locations.append(Location(lname, label, center, r.colour(ld, f"{key}.colour")))
+        capacity = ld.get("capacity", 1)
+        if isinstance(capacity, bool) or not isinstance(capacity, int) or capacity < 1:
+            r.fail(f"{key}.capacity", f"must be a whole number >= 1, got {capacity!r}")
+        own_side = r.number(ld, f"{key}.square_side", default=None, positive=True) if "square_side" in ld else None
+        own_radius = r.number(ld, f"{key}.circle_radius", default=None, positive=True) if "circle_radius" in ld else None
+        l_side, l_radius = own_side or side, own_radius or radius
+        if l_side - size * math.sqrt(2) <= 0:
+            r.fail(f"{key}.square_side", f"{l_side} leaves no room for a cuboid of side {size}: need L > l*sqrt(2)")
+        if l_radius - size * math.sqrt(2) / 2 <= 0:
+            r.fail(f"{key}.circle_radius", f"{l_radius} leaves no room for a cuboid of side {size}: need R > l*sqrt(2)/2")
+        for shape_key, fits in (("square_side", square_fit(l_side, size)), ("circle_radius", circle_fit(l_radius, size))):
+            if capacity > fits:
+                what = f"side {l_side:g}" if shape_key == "square_side" else f"radius {l_radius:g}"
+                r.fail(f"{key}.capacity", f"{capacity} cuboids of side {size:g} do not surely fit in a {shape_key.split('_')[0]} "
+                       f"region of {what} (at most {fits}: each needs a disk of radius l*sqrt(2)/2 = {size * math.sqrt(2) / 2:.3f}); "
+                       f"make `{shape_key}` larger or the capacity smaller")
+        locations.append(Location(lname, label, center, r.colour(ld, f"{key}.colour"), capacity, own_side, own_radius))
 
     objs_raw = r.table(data, "objects", required=not allow_empty)
     if not objs_raw and not allow_empty:
         r.fail("objects", "must name at least one object")
-    if len(objs_raw) > len(locations):
-        r.fail("objects", f"{len(objs_raw)} objects do not fit in {len(locations)} locations (one object per location)")
+    room = sum(loc.capacity for loc in locations)
+    if len(objs_raw) > room:
+        r.fail("objects", f"{len(objs_raw)} objects do not fit in {len(locations)} locations, which hold {room} in all")
     loc_names = [loc.name for loc in locations]
     objects, taken = [], {}
     for oname, od in objs_raw.items():
@@ -370,9 +476,11 @@ def scene_from_dict(data: dict, source: str = "<scene>", allow_empty: bool = Fal
         at = r.string(od, f"{key}.at")
         if at not in loc_names:
             r.fail(f"{key}.at", f"unknown location {at!r}; valid: {', '.join(loc_names)}")
-        if at in taken:
-            r.fail(f"{key}.at", f"location {at!r} already holds {taken[at]!r} (one object per location)")
-        taken[at] = oname
+        cap = locations[loc_names.index(at)].capacity
+        if len(taken.get(at, [])) >= cap:
+            held = ", ".join(repr(o) for o in taken[at])
+            r.fail(f"{key}.at", f"location {at!r} already holds {held} (its capacity is {cap})")
+        taken.setdefault(at, []).append(oname)
         objects.append(ObjectSpec(oname, at, r.colour(od, f"{key}.colour"), size))
 
     scene = Scene(
@@ -454,8 +562,11 @@ def _with_geometry(scene: Scene, data: dict, r: _Reader) -> Scene:
         np.array([tx[1] - tx[0], ty[1] - ty[0], thick]),
         r.colour(td, "table.colour"),
     )
+    overlap = region_overlap(scene)
+    if overlap:
+        r.fail("locations", overlap)
     for loc in scene.locations:
-        half = scene.square_side / 2
+        half = scene.side_of(loc.name) / 2
         c = loc.center
         if not (tx[0] + half <= c[0] <= tx[1] - half and ty[0] + half <= c[1] <= ty[1] - half):
             r.fail(f"locations.{loc.name}.center", f"{c[:2].tolist()} puts the region off the table")

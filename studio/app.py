@@ -35,7 +35,8 @@ from studio.planning import PlanningJob, PlanningOutcome
 from studio.robot_view import RobotView
 from studio.run_state import Event, Phase, Refused, RunStateMachine
 from studio.scene_view import (FAST_MATERIAL, REGION_HANDLE_OFFSET, RICH_MATERIAL, add_gizmos, add_reach_mark, add_region,
-                               add_static_scene, configure_lighting, region_top, remove_scene, set_detailed_look)
+                               add_static_scene, configure_lighting, region_label, region_top, remove_scene,
+                               set_detailed_look)
 from studio.editor import SceneDraft
 from studio.editor_panel import build_editor
 from studio.reach import reach_of
@@ -61,9 +62,9 @@ def placement_of(scene: Scene, positions: dict[str, np.ndarray], centres: dict[s
         for loc, c in centres.items():
             d = np.asarray(p[:2]) - np.asarray(c[:2])
             inside = (
-                max(abs(d[0]), abs(d[1])) <= scene.square_side / 2
+                max(abs(d[0]), abs(d[1])) <= scene.side_of(loc) / 2
                 if scene.region_shape == "square"
-                else float(np.hypot(*d)) <= scene.circle_radius
+                else float(np.hypot(*d)) <= scene.radius_of(loc)
             )
             if inside:
                 out[name] = loc
@@ -605,7 +606,8 @@ class Studio:
         for name, handle in self.handles.regions.items():
             handle.remove()
             self.handles.regions[name] = add_region(self.server.scene, self.scene, name, self.region_centres[name],
-                                                    material=self._material())
+                                                    material=self._material(), labels=self.handles.region_labels)
+        self._fill = None
         self._restore_start_positions()
         if self.machine.phase not in (Phase.IDLE, Phase.READY):
             self.machine.fire(Event.RESET)
@@ -732,7 +734,7 @@ class Studio:
         """A transform handle moved region ``name``: the controller and the simulation follow at once."""
         p = _finite_position(event, f"region {name}") - REGION_HANDLE_OFFSET
         table = self.scene.table
-        half = self.scene.region_size / (2 if self.scene.region_shape == "square" else 1)
+        half = self.scene.region_size_of(name) / (2 if self.scene.region_shape == "square" else 1)
         lo = table.center[:2] - table.size[:2] / 2 + half
         hi = table.center[:2] + table.size[:2] / 2 - half
         xy = np.clip(p[:2], lo, hi)
@@ -786,7 +788,24 @@ class Studio:
         self.pump()
         with self._lock:
             self._frame()
+            self._show_fill()
         self.frames_sent += 1
+
+    def _show_fill(self) -> None:
+        """Regions that hold several objects say how full they are ("box 2/3"), from where the
+        objects are now (the run's observation, else their positions on the table)."""
+        if not self.scene.shared_regions:
+            return
+        loop = getattr(getattr(self.live, "runner", None), "executor", None) if self.live is not None else None
+        stable = getattr(getattr(loop, "observer", None), "stable", None)
+        where = dict(stable) if stable else placement_of(self.scene, self._current_positions(), self.region_centres)
+        fill = {loc.name: sum(1 for v in where.values() if v == loc.name) for loc in self.scene.locations if loc.capacity > 1}
+        if fill != getattr(self, "_fill", None):
+            self._fill = fill
+            for name, n in fill.items():
+                label = self.handles.region_labels.get(name)
+                if label is not None:
+                    label.text = region_label(self.scene, name, n)
 
     def _frame(self) -> None:
         live = self.live

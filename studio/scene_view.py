@@ -48,6 +48,8 @@ class SceneHandles:
     grid: viser.SceneNodeHandle | None = None
     object_labels: dict[str, viser.LabelHandle] = field(default_factory=dict)
     regions: dict[str, viser.SceneNodeHandle] = field(default_factory=dict)
+    region_labels: dict[str, viser.LabelHandle] = field(default_factory=dict)
+    """Each region's label (its text shows the fill of a region that holds several objects)."""
     object_gizmos: dict[str, viser.TransformControlsHandle] = field(default_factory=dict)
     region_gizmos: dict[str, viser.TransformControlsHandle] = field(default_factory=dict)
 
@@ -96,7 +98,7 @@ def add_static_scene(api: viser.SceneApi, scene: Scene) -> SceneHandles:
     for loc in scene.locations:
         if loc.center is None:
             continue
-        handles.regions[loc.name] = add_region(api, scene, loc.name, loc.center)
+        handles.regions[loc.name] = add_region(api, scene, loc.name, loc.center, labels=handles.region_labels)
     placement = scene.initial_placement
     for obj in scene.objects:
         center = scene.location(placement[obj.name]).center
@@ -110,27 +112,38 @@ def add_static_scene(api: viser.SceneApi, scene: Scene) -> SceneHandles:
     return handles
 
 
+def region_label(scene: Scene, name: str, count: int) -> str:
+    """A region's label: its name (and label), and its fill for a region that holds several
+    objects ("box 2/3")."""
+    loc = scene.location(name)
+    text = name if name == loc.label else f"{name} ({loc.label})"
+    return f"{text} {count}/{loc.capacity}" if loc.capacity > 1 else text
+
+
 def add_region(api: viser.SceneApi, scene: Scene, name: str, center: np.ndarray,
-               material: str = FAST_MATERIAL) -> viser.SceneNodeHandle:
+               material: str = FAST_MATERIAL, labels: dict | None = None) -> viser.SceneNodeHandle:
     """A region as a thin square (side L) or disc (radius R) on the table (§6.3.1), with its label."""
     loc = scene.location(name)
     colour = rgb(loc.colour)
     pos = (float(center[0]), float(center[1]), region_top(scene))
+    side, radius = scene.side_of(name), scene.radius_of(name)
     if scene.region_shape == "square":
-        node = api.add_box(f"/world/regions/{name}", colour, (scene.square_side, scene.square_side, REGION_THICKNESS), position=pos,
+        node = api.add_box(f"/world/regions/{name}", colour, (side, side, REGION_THICKNESS), position=pos,
                            material=material)
     else:
         node = api.add_cylinder(
-            f"/world/regions/{name}", radius=scene.circle_radius, height=REGION_THICKNESS, color=colour, radial_segments=48,
+            f"/world/regions/{name}", radius=radius, height=REGION_THICKNESS, color=colour, radial_segments=48,
             position=pos, material=material,
         )
-    api.add_label(  # a child: it moves with the region
+    label = api.add_label(  # a child: it moves with the region
         f"/world/regions/{name}/label",
-        name if name == loc.label else f"{name} ({loc.label})",
-        position=(0.0, -scene.region_size / (2 if scene.region_shape == "square" else 1) - 0.005, LABEL_HEIGHT),
+        region_label(scene, name, sum(1 for o in scene.objects if o.initial == name)),
+        position=(0.0, -scene.region_size_of(name) / (2 if scene.region_shape == "square" else 1) - 0.005, LABEL_HEIGHT),
         anchor="top-center",
         font_screen_scale=0.8,
     )
+    if labels is not None:
+        labels[name] = label
     return node
 
 
@@ -170,7 +183,7 @@ OUT_OF_REACH = (220, 30, 30)
 def add_reach_mark(api: viser.SceneApi, scene: Scene, name: str, center: np.ndarray) -> list:
     """A translucent red plate over a region the arm cannot serve, with "✕ out of reach" over it
     (the label is a child of the plate: removing the plate removes both)."""
-    size = 2 * scene.region_size if scene.region_shape == "circle" else scene.region_size
+    size = 2 * scene.region_size_of(name) if scene.region_shape == "circle" else scene.region_size_of(name)
     pos = (float(center[0]), float(center[1]), region_top(scene) + 0.003)
     plate = api.add_box(f"/world/reach/{name}", OUT_OF_REACH, (size + 0.03, size + 0.03, 0.004), position=pos, opacity=0.6,
                         material=FAST_MATERIAL)

@@ -374,3 +374,18 @@ def test_a_person_moves_an_object_from_the_run_tab_and_the_run_replans(studio):
     studio.ui.person["to"].value = "nowhere"
     studio.commands["person"]()
     assert "no location &#x27;nowhere&#x27;" in studio.ui.run_status.content
+
+
+def test_regions_that_hold_several_objects_show_their_fill(server):
+    studio = Studio(server, load_scene("tidy"), speed=8.0)
+    try:
+        studio.tick()
+        labels = studio.handles.region_labels
+        assert labels["box"].text == "box 0/3" and labels["bowl"].text == "bowl 0/2"
+        assert labels["shelf1"].text == "shelf1 (shelf)"
+        # a person puts the pen into the box: the label counts it
+        studio.move_by_hand("pen", "box")
+        studio.tick()
+        assert labels["box"].text == "box 1/3"
+    finally:
+        studio.close()

@@ -3,8 +3,9 @@
 Per thesis task 1-4: automaton size (and pruned size), explored search nodes, plan edges and the
 median planning time (automaton + product search, fresh each run) next to the thesis's figures;
 then the abstraction growth of §5.1: every region split into k in {1, 2, 4} locations of the same
-label, with the abstraction's node count and the planning time of task 1. ``--reference`` also
-runs the exhaustive breadth-first search (slow: seconds) and prints its explored product nodes.
+label, with the abstraction's node count and the planning time of task 1; then regions that hold
+several objects (:mod:`core.bench.shared_regions`). ``--reference`` also runs the exhaustive
+breadth-first search (slow: seconds) and prints its explored product nodes.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import sys
 import time
 
 from core.abstraction import Abstraction
+from core.bench.shared_regions import bench_shared, render_shared
 from core.ltl import Automaton
 from core.planner import TABLE_6_1, THESIS_TASKS, plan_task
 from core.product import exhaustive_search
@@ -86,7 +88,7 @@ def bench(runs: int = 7, reference: bool = False) -> dict:
             "seconds": statistics.median(secs),
             "no_heuristic": {"explored": plain.stats["explored"], "seconds": plain.stats["seconds"]},
         })
-    return {"runs": runs, "tasks": tasks, "abstraction_growth": growth}
+    return {"runs": runs, "tasks": tasks, "abstraction_growth": growth, "shared_regions": bench_shared(runs, reference)}
 
 
 def render(data: dict) -> str:
@@ -120,6 +122,7 @@ def render(data: dict) -> str:
         lines.append(f"{g['k']:>2}  {g['locations']:>9}  {g['abstraction_nodes']:>17,}  {g['plan_edges']:>10}  {g['explored']:>8}  "
                      f"{g['seconds'] * 1000:>6.1f} ms   |                       {nh['explored']:>8}  {nh['seconds'] * 1000:>6.0f} ms")
     lines += ["(split regions give more room, e.g. four 'pers' locations, so task 1 needs fewer transfers)"]
+    lines += render_shared(data["shared_regions"])
     return "\n".join(lines)
 
 
