@@ -37,7 +37,7 @@ from typing import Sequence
 
 import numpy as np
 
-from core.abstraction import LOOSE
+from core.abstraction import LOOSE, is_loose_location
 from core.executor import ExecutionConfig, ExecutionResult, Executor, StepReport, region_of
 from core.ltl import Automaton
 from core.planner import PlanResult, plan_task
@@ -221,7 +221,8 @@ class TaskLoop(Executor):
         self.people = sorted(disturbances, key=lambda d: d.time)
         self._applied = 0
         self.plan = planning.plan
-        self.placement = dict(self.plan.nodes[0].placement)  # the plan may start from a moved state
+        # the plan may start from a moved state (an object lying loose is expected loose)
+        self.placement = {o: (LOOSE if is_loose_location(loc) else loc) for o, loc in self.plan.nodes[0].placement.items()}
         self._offset = 0  # index in self.actions of the current plan's first action
         self._node = 0  # plan node the automaton has followed up to
         self.z: int | None = self.plan.dfa_run[0]
@@ -348,7 +349,7 @@ class TaskLoop(Executor):
             self.z = self.plan.dfa_run[target]
 
     def _expected(self) -> dict[str, str | None]:
-        return {o: (None if loc == INTER else loc) for o, loc in self.placement.items()}
+        return {o: (None if loc == INTER else LOOSE if is_loose_location(loc) else loc) for o, loc in self.placement.items()}
 
     def _public(self, placement: dict[str, str | None]) -> dict[str, str | None]:
         return {o: (None if loc in (None, LOOSE) else loc) for o, loc in placement.items()}

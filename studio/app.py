@@ -24,6 +24,7 @@ import viser
 
 from core.ltl import Automaton
 from core.robot import Jaco
+from core.abstraction import LOOSE
 from core.scene import INTER, REGION_SHAPES, Scene
 from studio import downloads, fragments
 from studio.automaton_explorer import explorer_html
@@ -366,15 +367,17 @@ class Studio:
         # Plan again from the current state: from where they are now in the simulation.
         positions = self._current_positions() if from_current else {k: v.copy() for k, v in self.start_positions.items()}
         placement = placement_of(self.scene, positions, self.region_centres)
-        lost = [o for o, loc in placement.items() if loc is None]
-        if lost:
-            raise Refused(f"cannot plan from here: {', '.join(lost)} {'is' if len(lost) == 1 else 'are'} not inside any region; "
-                          "drag it into one or press Reset")
-        taken: dict[str, str] = {}
+        # an object outside every region lies loose: the plan picks it from there (never places there)
+        placement = {o: (LOOSE if loc is None else loc) for o, loc in placement.items()}
+        taken: dict[str, list[str]] = {}
         for o, loc in placement.items():
-            if loc in taken:
-                raise Refused(f"cannot plan from here: {taken[loc]} and {o} are both in {loc} (one object per location)")
-            taken[loc] = o
+            if loc == LOOSE:
+                continue
+            taken.setdefault(loc, []).append(o)
+            cap = self.scene.capacity_of(loc)
+            if len(taken[loc]) > cap:
+                raise Refused(f"cannot plan from here: {', '.join(taken[loc])} are all in {loc}, which holds {cap}; "
+                              "drag one out or press Reset")
         if placement == self.scene.initial_placement:
             placement = None
         watched = self.live is not None and self.machine.phase in (Phase.RUNNING, Phase.STEPPING, Phase.PAUSED)

@@ -389,3 +389,19 @@ def test_regions_that_hold_several_objects_show_their_fill(server):
         assert labels["box"].text == "box 1/3"
     finally:
         studio.close()
+
+
+def test_a_drag_before_the_run_changes_the_start_state_and_plan_plans_from_it(studio):
+    """An object dragged out of every region before the run lies loose: Plan picks it from there."""
+    gizmo = studio.handles.object_gizmos["salad"]
+    gizmo.position = (0.36, 0.02, 0.04)
+    studio.drag_object("salad", viser.TransformControlsEvent(None, None, gizmo, "end"))
+    plan(studio, "F salad.pers")
+    assert [str(t) for t in studio.plan.transfers][0].startswith("move the salad from loose:salad to pers")
+    # a region over its capacity is refused with the reason
+    gizmo = studio.handles.object_gizmos["meat"]
+    c = studio.region_centres["pers1"]
+    gizmo.position = (float(c[0]), float(c[1]), 0.04)
+    studio.drag_object("meat", viser.TransformControlsEvent(None, None, gizmo, "end"))
+    studio.commands["plan"]()
+    assert "which holds 1" in studio.ui.run_status.content
