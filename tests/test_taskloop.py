@@ -140,3 +140,13 @@ def test_malformed_disturbances_are_refused_with_a_message(scene):
             Disturbance.parse(text, scene)
     assert Disturbance.parse("2.5:salad:0.3,0.1", scene).where == (0.3, 0.1)
     assert math.isclose(Disturbance.parse("2.5:salad:pers2", scene).time, 2.5)
+
+
+def test_replans_are_bounded(scene):
+    from core.taskloop import LoopConfig
+
+    planning = plan_task(scene, TASK1)
+    loop = TaskLoop(scene, planning, [Disturbance.parse("0.5:salad:pers2", scene)], loop=LoopConfig(replan_limit=0))
+    res = loop.run()
+    assert not res.executed and res.failure.reason == "replan_limit"
+    assert "salad was moved" in res.failure.message and res.sim_seconds < 2.0
