@@ -25,6 +25,12 @@ def scene_with_probe(scene, center):
     data.pop("tasks", None)
     data["locations"]["probe"] = {"label": "probe", "center": list(center)}
     data["objects"]["pen"]["at"] = "probe"
+    side = scene.square_side  # regions may not overlap: drop the empty ones the probe's would
+    taken = {o["at"] for o in data["objects"].values()}
+    for name, loc in list(data["locations"].items()):
+        c = loc.get("center")
+        if name not in taken and c and abs(c[0] - center[0]) < side and abs(c[1] - center[1]) < side:
+            del data["locations"][name]
     return scene_from_dict(data, source="<probe>")
 
 
