@@ -11,6 +11,7 @@ which reports the problem in the page.
 
 from __future__ import annotations
 
+import copy
 import functools
 from collections import deque
 import os
@@ -25,7 +26,7 @@ import viser
 from core.ltl import Automaton
 from core.robot import Jaco
 from core.abstraction import LOOSE
-from core.scene import INTER, REGION_SHAPES, Scene
+from core.scene import REGION_SHAPES, Scene
 from studio import downloads, fragments
 from studio.automaton_explorer import explorer_html
 from studio.automaton_view import automaton_svg, graph_from_automaton
@@ -35,14 +36,15 @@ from studio.plots import LivePlots
 from studio.planning import PlanningJob, PlanningOutcome
 from studio.robot_view import RobotView
 from studio.run_state import Event, Phase, Refused, RunStateMachine
-from studio.scene_view import (FAST_MATERIAL, REGION_HANDLE_OFFSET, RICH_MATERIAL, add_gizmos, add_reach_mark, add_region,
+from studio.scene_view import (FAST_MATERIAL, REGION_HANDLE_OFFSET, RICH_MATERIAL, add_gizmos, add_region,
                                add_static_scene, configure_lighting, region_label, region_top, remove_scene,
                                set_detailed_look)
 from studio.editor import SceneDraft
 from studio.editor_panel import build_editor
-from studio.reach import reach_of
+from studio.reach_view import ReachView
 from studio.scene_edits import SceneEdits, meaning_of_robot
 from studio.sim_runner import ExecutionUnavailable, make_runner
+from studio.placement import dfa_state_after, placement_of
 from studio.stage import Stage
 from studio.tasks import CUSTOM, preset_by_title, preset_titles
 
@@ -55,24 +57,6 @@ MAX_FORMULA_CHARS = 2000
 STOPPED_BY_PLAN = "stopped: a new plan was made"
 
 
-def placement_of(scene: Scene, positions: dict[str, np.ndarray], centres: dict[str, np.ndarray]) -> dict[str, str | None]:
-    """Which location each object rests in (by its xy inside a region's square or disc), else None."""
-    out: dict[str, str | None] = {}
-    for name, p in positions.items():
-        out[name] = None
-        for loc, c in centres.items():
-            d = np.asarray(p[:2]) - np.asarray(c[:2])
-            inside = (
-                max(abs(d[0]), abs(d[1])) <= scene.side_of(loc) / 2
-                if scene.region_shape == "square"
-                else float(np.hypot(*d)) <= scene.radius_of(loc)
-            )
-            if inside:
-                out[name] = loc
-                break
-    return out
-
-
 def _finite_position(event, what: str) -> np.ndarray:
     """The dragged pose's position, refused unless it is three finite numbers."""
     try:
@@ -82,24 +66,6 @@ def _finite_position(event, what: str) -> np.ndarray:
     if not np.all(np.isfinite(p)):
         raise Refused(f"ignored a drag of {what}: its position is not finite")
     return p
-
-
-def dfa_state_after(plan, transfers_done: int) -> int:
-    """``plan.dfa_run`` at the product node where the ``transfers_done``-th object is put down.
-
-    A placement changes twice per transfer: the object goes to ``inter`` when grasped and to its
-    destination when placed; the automaton reads the labels of the placements (§3.3.4).
-    """
-    run, nodes = list(plan.dfa_run), list(plan.nodes)
-    placed = 0
-    for i in range(1, len(nodes)):
-        before, after = nodes[i - 1].placement, nodes[i].placement
-        arrived = [o for o, loc in after.items() if before.get(o) != loc and loc != INTER]
-        if arrived:
-            placed += 1
-            if placed == transfers_done:
-                return run[i]
-    return run[0] if transfers_done == 0 else run[-1]
 
 
 class Studio:
@@ -136,8 +102,7 @@ class Studio:
         self._positions_from_scene()
         self.draft = SceneDraft(scene.data)
         """The scene file's data the page edits (studio.editor); ``self.scene`` is its validated scene."""
-        self.reach: dict = {}
-        self._reach_marks: dict[str, list] = {}
+        self.reach_view = ReachView(server.scene)
 
         api = server.scene
         self.handles = add_static_scene(api, scene)
@@ -241,20 +206,12 @@ class Studio:
 
     def download(self, kind: str) -> downloads.Download:
         """The file of one Download button (``plan``, ``hoa``, ``svg``, ``trace``, ``report``)."""
-        stem = downloads.safe_stem(self.scene.name)
-        result = self.outcome.result if self.outcome is not None else None
-        trace = getattr(self.live.runner, "trace", None) if self.live is not None else self._last_trace
-        makers = {
-            "plan": lambda: downloads.plan_download(result, stem),
-            "hoa": lambda: downloads.hoa_download(result.automaton if result is not None else None, stem),
-            "svg": lambda: downloads.svg_download(self._svg, stem),
-            "trace": lambda: downloads.trace_download(trace, stem),
-            "report": lambda: downloads.report_download(trace, stem),
-        }
-        if kind not in makers:
-            raise Refused(f"unknown download {kind!r}; one of {', '.join(makers)}")
+        trace = self._last_trace
+        if self.live is not None and kind in ("trace", "report"):
+            trace = self.live.with_runner(lambda r: copy.deepcopy(getattr(r, "trace", None)))
         try:
-            return makers[kind]()
+            return downloads.make(kind, self.outcome.result if self.outcome is not None else None, self._svg, trace,
+                                  downloads.safe_stem(self.scene.name))
         except downloads.NothingToDownload as e:
             raise Refused(str(e)) from None
 
@@ -328,19 +285,9 @@ class Studio:
                               "choose a task and press Plan")
 
     def _update_reach(self, only: str | None = None) -> None:
-        """Decide which locations the arm serves (studio.reach) and mark the others in the view."""
-        names = [only] if only is not None else list(self.region_centres)
-        for name in names:
-            self.reach[name] = reach_of(self.scene, self.robot, name, self.region_centres[name])
-        for name in [n for n in self.reach if n not in self.region_centres]:
-            del self.reach[name]
-        for name in list(self._reach_marks):
-            if only is None or name == only:
-                self._reach_marks.pop(name)[0].remove()  # the outline; its label is a child
-        for name in names:
-            if not self.reach[name].ok:
-                self._reach_marks[name] = add_reach_mark(self.server.scene, self.scene, name, self.region_centres[name])
-        self.editor.show_reach(self.reach)
+        """Decide which locations the arm serves and mark the others (studio.reach_view)."""
+        self.reach_view.update(self.scene, self.robot, self.region_centres, only)
+        self.editor.show_reach(self.reach_view.verdicts)
 
     def choose_preset(self, title: str) -> None:
         preset = preset_by_title(self.scene, title)

@@ -85,3 +85,17 @@ def report_download(trace, stem: str) -> Download:
         for path in write_figures(trace, Path(d)):
             z.write(path, path.name)
     return Download(f"{stem}-report.zip", buf.getvalue())
+
+
+def make(kind: str, result, svg: str | None, trace, stem: str) -> Download:
+    """One Download button's file: ``kind`` is plan | hoa | svg | trace | report."""
+    makers = {
+        "plan": lambda: plan_download(result, stem),
+        "hoa": lambda: hoa_download(result.automaton if result is not None else None, stem),
+        "svg": lambda: svg_download(svg, stem),
+        "trace": lambda: trace_download(trace, stem),
+        "report": lambda: report_download(trace, stem),
+    }
+    if kind not in makers:
+        raise NothingToDownload(f"unknown download {kind!r}; one of {', '.join(makers)}")
+    return makers[kind]()

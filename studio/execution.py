@@ -124,6 +124,11 @@ class LiveRun:
         with self._lock:
             self.runner.move_region(name, center)
 
+    def with_runner(self, fn: Callable):
+        """``fn(runner)`` between two control periods (e.g. to copy the trace while it grows)."""
+        with self._lock:
+            return fn(self.runner)
+
     def snapshot(self) -> Snapshot:
         """The world now (taken between two control periods)."""
         with self._lock:

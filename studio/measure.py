@@ -7,8 +7,9 @@
   callbacks per second) and the rate of websocket messages from the server that carry scene
   updates (frames received per second).
 
-``--screenshots DIR`` also saves the two README pictures: the scene mid-run (relaxed hold, trunk
-visible) and the automaton panel. Prints one JSON object (``--json``) or a table.
+``--screenshots DIR`` also saves the README pictures: the scene mid-run (relaxed hold, trunk
+visible), the live plots, the automaton panel, task 4's automaton enlarged to the page, and the
+Scene tab with a location out of the arm's reach. Prints one JSON object (``--json``) or a table.
 """
 
 from __future__ import annotations
@@ -110,6 +111,27 @@ def measure(url: str, repeats: int, shots: Path | None, width: int, height: int,
             page.get_by_role("tab", name="Automaton").click()
             time.sleep(0.5)
             page.locator("[data-studio=automaton]").screenshot(path=str(shots / "studio-automaton.png"))
+            # task 4's automaton enlarged to the whole page, one state clicked, one edge hovered
+            choose_task(page, "Task 4")
+            page.evaluate(PLAN_LATENCY_JS, plan_id(page))
+            page.locator("[data-studio=automaton] [data-trx=enlarge]").click()
+            full = page.locator("[data-studio=automaton-full]")
+            full.locator("g.state[data-state='4']").click()
+            full.locator("[data-hit]").nth(12).dispatch_event("mouseover")
+            time.sleep(0.5)
+            page.screenshot(path=str(shots / "studio-automaton-full.png"))
+            full.locator("[data-trx=enlarge]").click()
+            # the Scene tab with one location dragged out of the arm's reach
+            page.get_by_role("tab", name="Scene").click()
+            x = page.get_by_label("Centre (x, y)")
+            y = x.locator("xpath=ancestor::div[contains(@class,'mantine-Flex-root')][1]").locator("input").nth(1)
+            for box, value in ((x, "0.75"), (y, "-0.5")):
+                box.fill(value)
+                box.press("Enter")
+            page.get_by_role("button", name="Apply location", exact=True).click()
+            page.locator("[data-studio=reach] [data-out-of-reach]").wait_for(timeout=20_000)
+            time.sleep(1.5)
+            page.screenshot(path=str(shots / "studio-editor.png"))
         browser.close()
     return out
 

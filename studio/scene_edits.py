@@ -11,6 +11,8 @@ from core.scene import SceneError, load_scene, scene_from_dict
 from studio import downloads
 from studio.editor import EditRefused, SceneDraft, blank_data
 from studio.editor_panel import NONE
+from studio.placement import placement_of
+from studio.reach import reach_of
 
 FREE_SPOT_STEP = 0.05
 """Metres between the candidate centres tried for a new location."""
@@ -44,8 +46,6 @@ class SceneEdits:
 
     # ---- helpers -----------------------------------------------------------------------------
     def _placement(self) -> dict:
-        from studio.app import placement_of
-
         s = self.studio
         return placement_of(s.scene, s.start_positions, s.region_centres)
 
@@ -82,7 +82,11 @@ class SceneEdits:
 
     def save(self, client) -> None:
         """Download the scene the page shows as a scene file (refused while it has no object)."""
-        data = self.studio.page_scene_data()
+        try:
+            data = self.studio.page_scene_data()
+        except EditRefused as e:  # e.g. two objects dragged into one region
+            self.ui.say("scene", f"cannot save yet: {e}")
+            return
         try:
             scene_from_dict(data, source="the saved scene")
         except SceneError as e:
@@ -141,8 +145,6 @@ class SceneEdits:
     def free_spot(self) -> tuple[float, float]:
         """A centre on the table clear of every region, nearest the arm's comfortable ring: the
         first candidate the reach check accepts, else the first clear one."""
-        from studio.reach import reach_of
-
         s = self.studio
         scene, table = s.scene, s.scene.table
         half = scene.square_side / 2 if scene.region_shape == "square" else scene.circle_radius

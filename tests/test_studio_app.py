@@ -12,7 +12,8 @@ from core.ltl import Automaton
 from core.planner import PlanResult
 from core.scene import load_scene
 from studio.__main__ import main
-from studio.app import Studio, dfa_state_after, placement_of
+from studio.app import Studio
+from studio.placement import dfa_state_after, placement_of
 from studio.browser import free_port
 from studio.planning import PlanningOutcome
 from studio.run_state import Event, Phase

@@ -76,7 +76,7 @@ def test_build_save_and_reload_a_scene_from_blank(studio, tmp_path):
     assert "no objects" in studio.ui.run_status.content
     for _ in range(3):
         edits._edit(edits.add_location)
-    assert len(studio.scene.locations) == 3 and all(v.ok for v in studio.reach.values())
+    assert len(studio.scene.locations) == 3 and all(v.ok for v in studio.reach_view.verdicts.values())
     # rename and relabel the first location from the fields
     ui.location.value = studio.scene.location_names[0]
     ui.location_name.value, ui.location_label.value = "shelf", "shelf"
@@ -115,11 +115,11 @@ def test_out_of_reach_location_is_marked_before_planning(studio):
     ui.location.value = "pen"
     ui.location_center.value = (0.75, -0.5)
     edits._edit(edits.apply_location)
-    assert not studio.reach["pen"].ok and "pen" in studio._reach_marks
+    assert not studio.reach_view.verdicts["pen"].ok and "pen" in studio.reach_view.marks
     assert 'data-out-of-reach="pen"' in ui.reach.content and 'data-out="1"' in ui.reach.content
     ui.location_center.value = (0.289, -0.345)
     edits._edit(edits.apply_location)
-    assert studio.reach["pen"].ok and "pen" not in studio._reach_marks and 'data-out="0"' in ui.reach.content
+    assert studio.reach_view.verdicts["pen"].ok and "pen" not in studio.reach_view.marks and 'data-out="0"' in ui.reach.content
 
 
 def test_editing_the_formula_makes_the_choice_custom(studio):

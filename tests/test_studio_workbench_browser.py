@@ -4,6 +4,7 @@ arriving and parsing; the enlarged automaton of task 4 explored."""
 
 from __future__ import annotations
 
+import functools
 import io
 import time
 import json
@@ -17,8 +18,8 @@ import spot
 
 from core.scene import load_scene
 from core.trace import Trace
-from studio.browser import choose_task, launch_browser, open_page, studio_process
-from test_studio_browser import _need_browser
+from studio.browser import choose_task, open_page, studio_process
+from test_studio_browser import _need_browser, browser  # noqa: F401 - the shared chromium fixture
 
 pytestmark = pytest.mark.browser
 
@@ -30,15 +31,19 @@ formula = "F(cup.pers)"
 '''
 
 
-@pytest.fixture(scope="module")
-def browser():
-    _need_browser()
-    from playwright.sync_api import sync_playwright
+def plan_task(page, title, timeout=60_000):
+    choose_task(page, title)
+    click(page, "Plan")
+    page.locator("[data-studio=plan]").wait_for(timeout=timeout)
 
-    with sync_playwright() as p:
-        b = launch_browser(p)
-        yield b
-        b.close()
+
+def fetch_file(page, label, folder):
+    """Press a download button; the file as the browser saved it."""
+    with page.expect_download() as info:
+        click(page, label)
+    path = folder / info.value.suggested_filename
+    info.value.save_as(path)
+    return path
 
 
 def click(page, name):
@@ -150,19 +155,11 @@ def assistive_url():
 
 def test_every_download_arrives_and_parses(browser, assistive_url, tmp_path):
     page = open_page(browser, assistive_url)
-    choose_task(page, "Task 1")
-    click(page, "Plan")
-    page.locator("[data-studio=plan]").wait_for(timeout=30_000)
+    plan_task(page, "Task 1")
     page.get_by_role("tab", name="Run").click()
     click(page, "Step (one action)")
     page.locator("[data-studio=run-status][data-phase=paused]").wait_for(timeout=60_000)
-
-    def fetch(label):
-        with page.expect_download() as info:
-            click(page, label)
-        path = tmp_path / info.value.suggested_filename
-        info.value.save_as(path)
-        return path
+    fetch = functools.partial(fetch_file, page, folder=tmp_path)
 
     plan = json.loads(fetch("Plan (JSON)").read_text())
     assert plan["satisfiable"] and len(plan["plan"]["transfers"]) >= 2
@@ -182,14 +179,9 @@ def test_every_download_arrives_and_parses(browser, assistive_url, tmp_path):
 
 def test_the_automaton_of_task_4_enlarged_and_explored(browser, assistive_url, tmp_path):
     page = open_page(browser, assistive_url)
-    choose_task(page, "Task 4")
-    click(page, "Plan")
-    page.locator("[data-studio=plan]").wait_for(timeout=60_000)
+    plan_task(page, "Task 4")
     page.get_by_role("tab", name="Run").click()
-    with page.expect_download() as info:  # the automaton the page shows, read by Spot
-        click(page, "Automaton (HOA)")
-    info.value.save_as(tmp_path / "task4.hoa")
-    aut = spot.automaton(str(tmp_path / "task4.hoa"))
+    aut = spot.automaton(str(fetch_file(page, "Automaton (HOA)", tmp_path)))  # the automaton the page shows, read by Spot
     assert aut.num_states() == 28 and aut.num_edges() == 218
     page.locator("[data-studio=automaton] [data-trx=enlarge]").click()
     full = page.locator("[data-studio=automaton-full]")
