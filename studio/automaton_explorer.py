@@ -48,9 +48,12 @@ if (!window.TRXA) window.TRXA = (function () {
         f.innerHTML = p.innerHTML;
         f.dataset.src = p.dataset.rev;
         const v = f.querySelector('.trx-view');
-        v.style.flex = '1'; v.style.height = 'auto'; v.style.maxHeight = 'none';
+        v.style.flex = '1 1 auto'; v.style.minHeight = '0';
+        f.querySelector('.trx-canvas').style.height = '100%';
         const svg = f.querySelector('svg');
-        if (svg) { svg.style.maxHeight = 'none'; svg.style.height = 'calc(100vh - 140px)'; }
+        if (svg) { svg.style.maxHeight = 'none'; svg.style.height = '100%'; }
+        const info = f.querySelector('.trx-info');
+        info.style.maxHeight = '24vh'; info.style.overflowY = 'auto'; info.style.flex = '0 0 auto';
         f.querySelector('[data-trx=enlarge]').textContent = '✕ Close';
         f.querySelector('[data-trx=enlarge]').setAttribute('aria-label', 'Close the enlarged automaton');
       }
@@ -143,7 +146,7 @@ def explorer_html(svg: str, graph: AutomatonGraph, revision: int) -> str:
         f'<div class="trx-canvas" style="transform-origin:0 0">{svg}</div></div>'
         '<div data-studio="edge-label" style="font-size:0.8em;color:#333;min-height:1.3em;margin-top:3px;word-break:break-word">'
         'hover an edge for its full label; click a state for its outgoing edges</div>'
-        f'<div style="font-size:0.8em;line-height:1.35">{"".join(lists)}'
+        f'<div class="trx-info" style="font-size:0.8em;line-height:1.35">{"".join(lists)}'
         '<div data-trx="no-state" style="color:#777"></div></div>'
         f'<img alt="" src="data:image/gif;base64,AA==" style="display:none" onerror="{on(SCRIPT)}">'
         "</div>"

@@ -27,6 +27,17 @@ def test_saved_scene_loads_back_equal_in_meaning(tmp_path):
     assert meaning(scene_from_dict(data)) != meaning(scene)
 
 
+def test_a_saved_scene_is_accepted_by_the_plan_cli_and_the_studio_cli(tmp_path, capsys):
+    from core.plan import main as plan_main
+    from studio.__main__ import parse_args
+
+    path = tmp_path / "saved.toml"
+    path.write_text(scene_toml(load_scene("assistive")))
+    assert plan_main(["--scene", str(path), "F meat.heat"]) == 0
+    assert "move the meat from prep to heat" in capsys.readouterr().out
+    assert parse_args(["--scene", str(path)]).scene == str(path)
+
+
 def test_writer_is_read_back_by_tomllib_exactly():
     data = {
         "name": "odd",
