@@ -58,7 +58,7 @@ def test_every_thesis_location_is_in_reach(scene):
     assert all(v.ok for v in verdicts.values()), [v for v in verdicts.values() if not v.ok]
 
 
-@pytest.mark.parametrize("center", [(0.2, 0.0), (-0.3, 0.5), (0.75, 0.65), (0.1, 0.1), (0.5, 0.5)])
+@pytest.mark.parametrize("center", [(0.2, 0.0), (0.3, 0.55), (0.75, 0.65), (0.1, 0.1), (0.5, 0.5)])
 def test_verdict_agrees_with_the_controller(scene, center):
     probe = scene_with_probe(scene, center)
     robot = Jaco.from_scene(probe)
