@@ -28,6 +28,7 @@ from core.geometry import ConeTrunk, Plane, PyramidTrunk
 from core.params import ConstraintParams, ControllerParams
 from core.robot import Jaco
 from core.scene import load_scene
+from core.solver_output import without_solver_chatter
 from core.steps import ActionKind, ExecutedAction
 
 PINK_ABSENT = "pink is not installed (pip install pin-pink, with daqp): the peer was not measured"
@@ -195,7 +196,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.samples < 1 or args.runs < 1:
         ap.error("--samples and --runs must be positive")
-    m = measure(args.samples, args.runs)
+    with without_solver_chatter():  # OSQP's "Polishing not needed" lines (core.solver_output)
+        m = measure(args.samples, args.runs)
     if args.json:
         print(json.dumps({"point_cone_ms": round(m["point_cone"], 5), "planes_ms": round(m["planes"], 5),
                           "step_ms": round(m["step_osqp"], 5), "step_daqp_ms": round(m["step_daqp"], 5),
