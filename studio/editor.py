@@ -147,8 +147,11 @@ class SceneDraft:
         entry["colour"] = "#9a9a9a"
         return self._apply("location.name", lambda d: d["locations"].__setitem__(name, entry))
 
-    def set_location(self, name: str, *, new_name: str | None = None, label: str | None = None, center=None) -> Scene:
-        """Rename, relabel or move location ``name`` (objects starting there follow a rename)."""
+    def set_location(self, name: str, *, new_name: str | None = None, label: str | None = None, center=None,
+                     capacity: int | None = None, size: tuple[str, float | None] | None = None) -> Scene:
+        """Rename, relabel, move location ``name``, set how many objects its region holds and its own
+        region size (``size = (shape, value)``; value None: the scene's ``[regions]`` size). Objects
+        starting there follow a rename."""
         self._need("locations", name, "location.name")
         field = ("location.name" if new_name not in (None, name) else "location.label" if label is not None
                  else "location.center")
@@ -159,6 +162,18 @@ class SceneDraft:
                 entry["label"] = label
             if center is not None:
                 entry["center"] = [round(float(v), 4) for v in center[:2]]
+            if capacity is not None:
+                entry["capacity"] = capacity
+                if capacity == 1:
+                    entry.pop("capacity")
+            if size is not None:
+                key = {"square": "square_side", "circle": "circle_radius"}.get(size[0])
+                if key is None:
+                    raise EditRefused("location.size", f"regions are square or circle, not {size[0]!r}")
+                if size[1] is None:
+                    entry.pop(key, None)
+                else:
+                    entry[key] = size[1]
             if new_name not in (None, name):
                 if new_name in d["locations"]:
                     raise EditRefused("location.name", f"there is already a location {new_name!r}; choose another name")

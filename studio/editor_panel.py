@@ -36,6 +36,8 @@ class EditorPanel:
     location_name: viser.GuiTextHandle
     location_label: viser.GuiTextHandle
     location_center: viser.GuiVector2Handle
+    location_capacity: viser.GuiNumberHandle
+    location_size: viser.GuiNumberHandle
     location_apply: viser.GuiButtonHandle
     location_add: viser.GuiButtonHandle
     location_remove: viser.GuiButtonHandle
@@ -75,7 +77,8 @@ class EditorPanel:
     def show_location(self, scene: Scene, centres: dict) -> None:
         name = self.location.value
         has = name in scene.location_names
-        for h in (self.location_name, self.location_label, self.location_center, self.location_apply, self.location_remove):
+        for h in (self.location_name, self.location_label, self.location_center, self.location_capacity, self.location_size,
+                  self.location_apply, self.location_remove):
             h.disabled = not has
         if has:
             loc = scene.location(name)
@@ -83,6 +86,9 @@ class EditorPanel:
             self.location_label.value = loc.label
             c = centres.get(name, loc.center)
             self.location_center.value = (round(float(c[0]), 4), round(float(c[1]), 4))
+            self.location_capacity.value = int(loc.capacity)
+            own = loc.square_side if scene.region_shape == "square" else loc.circle_radius
+            self.location_size.value = float(own) if own is not None else 0.0
         else:
             self.location_name.value = ""
             self.location_label.value = ""
@@ -141,6 +147,9 @@ def build_editor(gui: viser.GuiApi, tab, scene: Scene) -> EditorPanel:
             location_name = gui.add_text("Location name", "")
             location_label = gui.add_text("Label", "", hint="propositions are object.label")
             location_center = gui.add_vector2("Centre (x, y)", (0.0, 0.0), step=0.01, hint="metres, on the table top")
+            location_capacity = gui.add_number("Capacity", 1, min=1, step=1, hint="how many objects the region holds at once")
+            location_size = gui.add_number("Own region size (m)", 0.0, min=0.0, step=0.005,
+                                           hint="this region's side (square) or radius (circle); 0: the scene's size")
             location_apply = gui.add_button("Apply location")
             location_add = gui.add_button("Add location", icon=viser.Icon.PLUS)
             location_remove = gui.add_button("Remove location", icon=viser.Icon.TRASH, color="red")
@@ -151,5 +160,6 @@ def build_editor(gui: viser.GuiApi, tab, scene: Scene) -> EditorPanel:
             region_apply = gui.add_button("Apply size")
             errors["regions"] = gui.add_html("")
     return EditorPanel(scene_file, open_, blank, save, reach, obj, object_name, object_colour, object_at, object_apply,
-                       object_add, object_remove, loc, location_name, location_label, location_center, location_apply,
+                       object_add, object_remove, loc, location_name, location_label, location_center, location_capacity,
+                       location_size, location_apply,
                        location_add, location_remove, region_size, region_apply, errors)

@@ -120,8 +120,12 @@ class SceneEdits:
         ui, name = self.ui, self.ui.location.value
         self._fold_page()
         new = str(ui.location_name.value).strip()
+        capacity, size = ui.location_capacity.value, float(ui.location_size.value)
+        if isinstance(capacity, float) and capacity.is_integer():
+            capacity = int(capacity)
         self.studio.draft.set_location(name, new_name=new, label=str(ui.location_label.value).strip(),
-                                       center=tuple(float(v) for v in ui.location_center.value))
+                                       center=tuple(float(v) for v in ui.location_center.value), capacity=capacity,
+                                       size=(self.studio.scene.region_shape, size if size > 0 else None))
         self._show((None, new))
 
     def add_location(self) -> None:

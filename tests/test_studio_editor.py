@@ -36,6 +36,26 @@ def test_edits_apply_whole_and_rename_the_presets(draft):
     assert draft.scene.square_side == pytest.approx(0.18)
 
 
+def test_a_region_that_holds_several_objects(draft):
+    draft.set_location("heat", size=("square", 0.26))
+    draft.set_location("heat", size=("circle", 0.13))
+    draft.set_location("heat", capacity=2)  # both shapes must hold two (the scene loader's packing bound)
+    assert draft.scene.capacity_of("heat") == 2 and draft.scene.side_of("heat") == pytest.approx(0.26)
+    draft.set_object("meat", at="heat")
+    draft.set_object("salad", at="heat")
+    assert [o.initial for o in draft.scene.objects][:2] == ["heat", "heat"]
+    with pytest.raises(EditRefused) as e:  # a third does not fit
+        draft.set_object("pen", at="heat")
+    assert e.value.field == "object.at" and "capacity is 2" in str(e.value)
+    with pytest.raises(EditRefused) as e:  # nor does a region too small for two
+        draft.set_location("heat", size=("square", None))
+    assert e.value.field == "location.capacity" and "do not surely fit" in str(e.value)
+    draft.set_object("salad", at="wait")
+    draft.set_location("heat", capacity=1, size=("square", None))
+    draft.set_location("heat", size=("circle", None))
+    assert "capacity" not in draft.data["locations"]["heat"] and "square_side" not in draft.data["locations"]["heat"]
+
+
 @pytest.mark.parametrize(
     "edit, field, words",
     [
@@ -49,6 +69,7 @@ def test_edits_apply_whole_and_rename_the_presets(draft):
         (lambda d: d.set_location("heat", new_name="inter"), "location.name", "inter"),
         (lambda d: d.remove_location("prep"), "location.name", "move or remove it first"),
         (lambda d: d.set_region_size("square", 0.1), "regions.size", "no room"),
+        (lambda d: d.set_location("heat", capacity=0), "location.capacity", "whole number"),
         (lambda d: d.add_location("heat", center=(0.3, 0.5)), "location.name", "already a location"),
         (lambda d: d.add_location("shelf", center=(0.3, 0.7)), "location.center", "off the table"),
     ],
