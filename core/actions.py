@@ -17,8 +17,9 @@ Targets (Fig. 3.5):
 * post-place move: on the placed object's centre line, ``approach_height`` above its top.
 
 Pose targets point the gripper down with the yaw that lines the fingers up with a face of the
-object (the one of the four closest to the current yaw) for pre-move and move, and keep the
-current yaw for the other actions.
+object for pre-move and move (of the four, the one whose open fingers keep clear of neighbouring
+objects, then the one closest to the current yaw: :func:`clear_yaw`), and keep the current yaw for
+the other actions.
 
 The second column, :attr:`ActionSpec.relaxed` (§7.2, Table 5.1: "most steps could be relaxed by
 controlling the end-effector distance to a plane"), is what an action becomes at relax level
@@ -44,11 +45,13 @@ Every relaxed step keeps all the constraints of its exact row and adds its regio
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from core.geometry import Plane
+from core.packing import initial_layout
 from core.robot import EndEffector, pointing_down
 from core.steps import ActionKind
 
@@ -56,6 +59,7 @@ from core.steps import ActionKind
 VELOCITY = "W(qdot)"  # joint velocity and position limits
 ENVIRONMENT = "W(pi_1..3)"  # table and walls
 OBJECTS = "W(c_j)"  # semi-infinite object cylinders
+HELD_GUARD = "W(c_j^held)"  # the resting objects' cylinders on the held object's centre (ours, issue 9)
 ROBOT_AXIS = "W(l_z)"  # cylinder about the robot z axis
 CENTRE_LINE = "W(l_object)"  # object centre line
 APPROACH_CONE = "W(l_z,cone)"  # end-effector axis line-cone
@@ -114,18 +118,20 @@ class ActionSpec:
 
 _COMMON = (VELOCITY, ENVIRONMENT, OBJECTS, ROBOT_AXIS, APPROACH_CONE)
 _RELAXED = _COMMON + (REGION,)
+_CARRY = _COMMON + (HELD_GUARD,)  # an object in the gripper: guard it along the whole carry
+_RELAXED_CARRY = _CARRY + (REGION,)
 _LIFT = Relaxation(PLANE_LIFT, REGION_COLUMN, keep_orientation=True)
 
 TABLE_4_1: dict[ActionKind, ActionSpec] = {
     ActionKind.PRE_MOVE: ActionSpec("pose", _COMMON, EXCLUDE_NONE, lateral_tolerance=5e-4),
     ActionKind.MOVE: ActionSpec("pose", _COMMON + (CENTRE_LINE,), EXCLUDE_ACTION_OBJECT),
     ActionKind.GRASP: ActionSpec(None),
-    ActionKind.POST_GRASP_HOLD: ActionSpec("pose", _COMMON, EXCLUDE_HELD,
-                                           relaxed=ActionSpec("plane", _RELAXED, EXCLUDE_HELD, relaxation=_LIFT)),
-    ActionKind.HOLD: ActionSpec("pose", _COMMON, EXCLUDE_HELD,
-                                relaxed=ActionSpec("plane", _RELAXED, EXCLUDE_HELD,
+    ActionKind.POST_GRASP_HOLD: ActionSpec("pose", _CARRY, EXCLUDE_HELD,
+                                           relaxed=ActionSpec("plane", _RELAXED_CARRY, EXCLUDE_HELD, relaxation=_LIFT)),
+    ActionKind.HOLD: ActionSpec("pose", _CARRY, EXCLUDE_HELD,
+                                relaxed=ActionSpec("plane", _RELAXED_CARRY, EXCLUDE_HELD,
                                                    relaxation=Relaxation(PLANE_SAFE, REGION_AHEAD, keep_orientation=True))),
-    ActionKind.RELAXED_HOLD: ActionSpec("plane", _RELAXED, EXCLUDE_HELD, relaxation=Relaxation(PLANE_TARGET, REGION_TARGET)),
+    ActionKind.RELAXED_HOLD: ActionSpec("plane", _RELAXED_CARRY, EXCLUDE_HELD, relaxation=Relaxation(PLANE_TARGET, REGION_TARGET)),
     ActionKind.PLACE: ActionSpec(None),
     ActionKind.POST_PLACE_MOVE: ActionSpec("pose", _COMMON, EXCLUDE_ACTION_OBJECT,
                                            relaxed=ActionSpec("plane", _RELAXED, EXCLUDE_ACTION_OBJECT, relaxation=_LIFT)),
@@ -134,7 +140,10 @@ TABLE_4_1: dict[ActionKind, ActionSpec] = {
 approached object's cylinder (the end-effector must enter it) and the post-place move the placed
 one (it starts inside it); the region family is the four planes W(pi_4..7) for the relaxed hold into
 a square region and the point-cone W(l_cone^point) for a circular one and for every other relaxed
-step (a column or a cone trunk)."""
+step (a column or a cone trunk). The three actions that carry an object also guard it
+(W(c_j^held), :class:`core.constraints.HeldObjectGuard`, ours): the resting objects become
+cylinders on the held object's centre, so it neither knocks over an object beside its way nor lands
+on one in a region that holds several."""
 
 
 @dataclass
@@ -160,10 +169,13 @@ class WorldState:
         if scene.robot is not None:
             regions["inter"] = np.array(scene.robot.inter, dtype=float)
         half = scene.object_size / 2.0
+        shared = dataclasses.replace(scene, objects=tuple(dataclasses.replace(o, initial=placement[o.name])
+                                                          for o in scene.objects if o.name in placement))
+        layout = initial_layout(shared)  # several objects in one location stand apart (core.packing)
         objects = {}
         for name, loc in placement.items():
             T = np.eye(4)
-            T[:3, 3] = regions[loc] + [0.0, 0.0, half]
+            T[:3, 3] = [*layout.get(name, regions[loc][:2]), regions[loc][2] + half]
             objects[name] = T
         return cls(objects, regions, None, scene.object_size, placement)
 
@@ -179,6 +191,10 @@ class WorldState:
     def object_yaw(self, name: str) -> float:
         R = self.objects[name][:3, :3]
         return float(np.arctan2(R[1, 0], R[0, 0]))
+
+    def resting(self) -> list[str]:
+        """The objects not in the gripper."""
+        return [n for n in self.objects if n != self.held]
 
     def region(self, location: str) -> np.ndarray:
         try:
@@ -199,6 +215,53 @@ def face_yaw(object_yaw: float, current: float) -> float:
     return float(object_yaw + k * np.pi / 2.0)
 
 
+FINGER_REACH = 0.103
+"""How far (m) the open finger pads reach from the end-effector along the closing direction (the
+frame's y axis), measured on the MuJoCo model's pads; a cuboid's half-diagonal farther is clear."""
+FINGER_BAND = 0.014
+"""Half width (m) of a finger pad across the closing direction."""
+
+
+def finger_clearance(yaw: float, centre, neighbours, size: float) -> float:
+    """How far the nearest neighbour keeps from the open fingers of a gripper pointing down at ``yaw``
+    above ``centre``: the least distance across the closing axis of the neighbours within the fingers'
+    reach along it, less the band the pads and a footprint (half-diagonal) need; inf when none is near."""
+    f = np.array([-np.sin(yaw), np.cos(yaw)])  # the closing direction: the y axis of pointing_down(yaw)
+    v = np.asarray(neighbours, dtype=float).reshape(-1, 2) - np.asarray(centre, dtype=float)[:2]
+    r = size * np.sqrt(2.0) / 2.0
+    along, across = np.abs(v @ f), np.abs(v @ np.array([-f[1], f[0]]))
+    near = along < FINGER_REACH + r
+    return float(np.min(across[near]) - FINGER_BAND - r) if near.any() else np.inf
+
+
+def clear_yaw(candidates, current: float, centre, neighbours, size: float) -> float:
+    """Among ``candidates`` the yaw whose open fingers keep farthest from the neighbours (ours, issue 9);
+    all that keep clear (or tie within 1 mm) go by the least turn from ``current``."""
+    candidates = list(candidates)
+    if not len(neighbours):
+        return min(candidates, key=lambda y: abs(_turn(y, current)))
+    score = {y: min(finger_clearance(y, centre, neighbours, size), 0.05) for y in candidates}
+    best = max(score.values())
+    return min((y for y in candidates if score[y] >= best - 1e-3), key=lambda y: abs(_turn(y, current)))
+
+
+def _turn(yaw: float, current: float) -> float:
+    return float((yaw - current + np.pi) % (2 * np.pi) - np.pi)
+
+
+def landing_yaw(current: float, centre, neighbours, size: float) -> float:
+    """The yaw to put a held cuboid down with at ``centre``: within 90° of ``current`` (5° steps), the
+    fingers opening away from the neighbours (:func:`clear_yaw`)."""
+    return clear_yaw(current + np.radians(np.arange(-90, 91, 5)), current, centre, neighbours, size)
+
+
+def neighbour_centres(world: "WorldState", centre, skip=(), within: float = 0.25) -> np.ndarray:
+    """Centres (k x 2) of the resting objects within ``within`` of ``centre``, but those in ``skip``."""
+    pts = [world.objects[n][:2, 3] for n in world.resting() if n not in skip]
+    pts = np.array(pts).reshape(-1, 2)
+    return pts[np.linalg.norm(pts - np.asarray(centre, dtype=float)[:2], axis=1) < within]
+
+
 def pose_target(kind: ActionKind, obj: str, location: str, world: WorldState, scene, ee: EndEffector,
                 start: EndEffector | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(position, rotation) of the pose objective of ``kind`` from the current world and end-effector.
@@ -211,7 +274,9 @@ def pose_target(kind: ActionKind, obj: str, location: str, world: WorldState, sc
     keep = pointing_down(ee_yaw(start.rotation))
     if kind in (ActionKind.PRE_MOVE, ActionKind.MOVE):
         base, top = world.object_base(obj), world.object_top(obj)
-        rot = pointing_down(face_yaw(world.object_yaw(obj), ee_yaw(start.rotation)))
+        here, oy = ee_yaw(start.rotation), world.object_yaw(obj)
+        faces = [face_yaw(oy, here) + k * np.pi / 2.0 for k in (0, 1, -1, 2)]
+        rot = pointing_down(clear_yaw(faces, here, base, neighbour_centres(world, base, skip=(obj,)), world.object_size))
         if kind is ActionKind.PRE_MOVE:
             return np.array([base[0], base[1], top[2] + spec.approach_height]), rot
         return np.array([base[0], base[1], base[2] + spec.grasp_height]), rot

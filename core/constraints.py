@@ -9,7 +9,8 @@ means safe) for traces and the viewer, and its geometry (``geometry``) for drawi
 Joint position and velocity limits are bounds on qdot itself (:class:`JointPositionLimits`,
 :class:`JointVelocityLimits`); the QP intersects them into one box.
 
-All point Jacobians are those of the end-effector position p: ``J_p`` (3x6) with dp/dt = J_p qdot.
+All point Jacobians are those of the end-effector position p: ``J_p`` (3x6) with dp/dt = J_p qdot,
+except the held-object guard's, which is that of the held object's centre (:class:`HeldObjectGuard`).
 """
 
 from __future__ import annotations
@@ -108,16 +109,23 @@ class ObjectCylinders:
     -J_{p,l_j} qdot <= eta_l (D_{p,l_j} - R^2); otherwise the plane row -J_{p,n_pi_j} qdot <=
     eta_pi (p_z - z_cut,j). This never emits eq. 4.10's zero Jacobian with the negative bound
     eta_l (D - R^2) that a literal reading gives above the object.
+
+    ``radius`` may be one value or one per object. ``slope`` s > 0 (ours, used by
+    :class:`HeldObjectGuard`) replaces the flat cut by a conical roof, z_cut,j + s (R - d_{p,l_j})
+    over the cylinder: the top term becomes p_z - z_cut,j + s (d_{p,l_j} - R), with gradient
+    (s r/d, 1), so a point coming straight down onto the zone slides off it outward instead of
+    resting on a flat cut (a local minimum of a vertical descent). ``slope = 0`` is the thesis's cut.
     """
 
-    def __init__(self, names: Sequence[str], bases: np.ndarray, radius: float, cut_height: float,
-                 eta_line: float, eta_plane: float, name: str = "W(c_j)"):
+    def __init__(self, names: Sequence[str], bases: np.ndarray, radius, cut_height: float,
+                 eta_line: float, eta_plane: float, name: str = "W(c_j)", slope: float = 0.0):
         self.name = name
         self.objects = tuple(names)
         self.labels = tuple(f"cylinder:{n}" for n in names)
         self.n_rows = len(self.objects)
-        self.radius = float(radius)
-        self.cut_height = float(cut_height)
+        self.radii = np.broadcast_to(np.asarray(radius, dtype=float), (self.n_rows,)).copy()
+        self.cut_heights = np.full(self.n_rows, float(cut_height))
+        self.slope = float(slope)
         self.eta_line = float(eta_line)
         self.eta_plane = float(eta_plane)
         self.values = np.zeros(self.n_rows)
@@ -125,45 +133,134 @@ class ObjectCylinders:
         self.on_line = np.zeros(self.n_rows, dtype=bool)  # which row each object used at the last write
         self.set_bases(bases)
 
+    @property
+    def radius(self) -> float:
+        """The largest cylinder radius (all are equal for the thesis's cylinders)."""
+        return float(self.radii.max()) if self.n_rows else 0.0
+
+    @property
+    def cut_height(self) -> float:
+        return float(self.cut_heights.max()) if self.n_rows else 0.0
+
     def set_bases(self, bases) -> None:
         """Object base centres (k x 3, an array or a list of triples) from the current world state."""
         rows = bases.tolist() if isinstance(bases, np.ndarray) else bases
         if len(rows) != self.n_rows:
             raise ValueError(f"{self.name}: {len(rows)} object bases for {self.n_rows} objects")
-        self._geom = [(float(x), float(y), float(z) + self.cut_height) for x, y, z in rows]  # scalars: k is small
+        self._geom = [(float(x), float(y), float(z) + float(h), float(R))  # scalars: k is small
+                      for (x, y, z), h, R in zip(rows, self.cut_heights.tolist(), self.radii.tolist())]
 
     @property
     def bases(self) -> np.ndarray:
-        return np.array([(x, y, z - self.cut_height) for x, y, z in self._geom]).reshape(self.n_rows, 3)
+        return np.array([(x, y, z - h) for (x, y, z, _), h in zip(self._geom, self.cut_heights)]).reshape(self.n_rows, 3)
 
     @property
     def geometry(self) -> tuple[tuple[Cylinder, Plane], ...]:
+        """Each object's cylinder and its cut plane (the rim of the roof when ``slope`` > 0)."""
         return tuple(
-            (Cylinder(Line.through(b, (0, 0, 1)), self.radius), Plane(np.array([0.0, 0, 1]), float(b[2] + self.cut_height)))
-            for b in self.bases
+            (Cylinder(Line.through(b, (0, 0, 1)), float(R)), Plane(np.array([0.0, 0, 1]), float(b[2] + h)))
+            for b, R, h in zip(self.bases, self.radii, self.cut_heights)
         )
 
     def write(self, ee, A, lower, upper):
-        px, py, pz = ee.position.tolist()
-        Jp = ee.jacobian[:3]
+        self._write_at(ee.position, ee.jacobian[:3], A, lower, upper)
+
+    def _write_at(self, point: np.ndarray, Jp: np.ndarray, A, lower, upper) -> None:
+        """The rows for the guarded point ``point`` with position Jacobian ``Jp`` (3 x 6)."""
+        px, py, pz = point.tolist()
         g = self._g
-        R, R2, values = self.radius, self.radius**2, self.values
-        for i, (bx, by, cut) in enumerate(self._geom):  # k is small: scalar arithmetic beats numpy here
+        s, values = self.slope, self.values
+        for i, (bx, by, cut, R) in enumerate(self._geom):  # k is small: scalar arithmetic beats numpy here
             rx, ry = px - bx, py - by  # offset from the vertical centre line
             D = rx * rx + ry * ry
-            radial, vertical = math.sqrt(D) - R, pz - cut
+            d = math.sqrt(D)
+            radial = d - R
+            vertical = pz - cut + s * radial if s else pz - cut
             row = A[i]
             self.on_line[i] = radial >= vertical
             if radial >= vertical:  # cylinder row: -J_{p,l} qdot <= eta_l (D - R^2), J_{p,l} = 2 r^T J_p
-                g[0], g[1] = -2.0 * rx, -2.0 * ry
+                g[0], g[1], g[2] = -2.0 * rx, -2.0 * ry, 0.0
                 np.dot(g, Jp, out=row)
-                upper[i] = self.eta_line * (D - R2)
+                upper[i] = self.eta_line * (D - R * R)
                 values[i] = radial
-            else:  # cut-plane row: -J_{p,n_pi} qdot <= eta_pi d_{p,n_pi}
-                np.negative(Jp[2], out=row)
+            else:  # cut-plane (or roof) row: -grad(vertical)^T J_p qdot <= eta_pi vertical
+                k = s / d if (s and d > 1e-12) else 0.0
+                g[0], g[1], g[2] = -k * rx, -k * ry, -1.0
+                np.dot(g, Jp, out=row)
                 upper[i] = self.eta_plane * vertical
                 values[i] = vertical
         lower[:] = -INF
+
+
+def _skew(v: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """[v]x, the matrix of v x (.)."""
+    out[0, 1], out[0, 2], out[1, 2] = -v[2], v[1], -v[0]
+    out[1, 0], out[2, 0], out[2, 1] = v[2], -v[1], v[0]
+    return out
+
+
+class HeldObjectGuard(ObjectCylinders):
+    """The resting objects as constraints on the *held* object W(c_j^held) (ours, issue 9; eqs. 4.9-4.10).
+
+    The guarded point is the held cuboid's centre c = p + R o: the end-effector point p plus the
+    grasp offset o measured in the end-effector frame (so it turns with the hand), with Jacobian
+    J_c = J_p - [R o]x J_w (dc/dt = v + w x R o). Around every resting cuboid j stands a vertical
+    cylinder of radius r_held + r_j + margin (r = l sqrt(2)/2, the half-diagonal: the disk that holds
+    a footprint at any yaw, so two centres that far apart never touch, whatever the yaws; see
+    :func:`core.packing.guard_radius`), up to ``cut_height`` above j's base = j's height plus half
+    the held cuboid plus the margin: above it the held cuboid passes over j. The cut is a conical
+    roof (``slope``), so a held cuboid lowered onto a guard slides off it rather than hovering.
+
+    Why cylinders on the held object and not only the end-effector's W(c_j): the end-effector point
+    sits l/2 + (grasp height - l) above the held cuboid's centre and its cylinders have radius R = r_j
+    only, so a held cuboid may sweep within 2 r of a resting one while the point keeps clear — it
+    knocks it over. Rows and branch choice are those of :class:`ObjectCylinders` at c.
+
+    A start already inside a guard (a person put an object closer than the guard radius) would make
+    the QP infeasible: :meth:`fit_start` shrinks that guard (or lowers its roof) to just outside the
+    start, like the region of interest's ``region_margin``.
+    """
+
+    def __init__(self, names: Sequence[str], bases: np.ndarray, radius, cut_height: float, slope: float,
+                 eta_line: float, eta_plane: float, offset=(0.0, 0.0, 0.0), name: str = "W(c_j^held)"):
+        super().__init__(names, bases, radius, cut_height, eta_line, eta_plane, name=name, slope=slope)
+        self.labels = tuple(f"guard:{n}" for n in names)
+        self.offset = np.asarray(offset, dtype=float).reshape(3).copy()
+        self._Jc = np.zeros((3, 6))
+        self._S = np.zeros((3, 3))
+        self._c = np.zeros(3)
+
+    def set_offset(self, offset) -> None:
+        """The held object's centre in the end-effector frame."""
+        self.offset[:] = offset
+
+    def centre(self, ee) -> np.ndarray:
+        """The guarded point c = p + R o."""
+        return ee.position + ee.rotation @ self.offset
+
+    def write(self, ee, A, lower, upper):
+        Ro = ee.rotation @ self.offset
+        np.add(ee.position, Ro, out=self._c)
+        np.dot(_skew(Ro, self._S), ee.jacobian[3:], out=self._Jc)
+        np.subtract(ee.jacobian[:3], self._Jc, out=self._Jc)  # J_c = J_p - [R o]x J_w
+        self._write_at(self._c, self._Jc, A, lower, upper)
+
+    def fit_start(self, ee, clearance: float = 2e-3) -> list[str]:
+        """Shrink the guards the start lies in (or within ``clearance`` of) to ``clearance`` outside
+        it; returns the objects whose guard was shrunk."""
+        scratch = np.zeros((self.n_rows, 6)), np.zeros(self.n_rows), np.zeros(self.n_rows)
+        self.write(ee, *scratch)
+        shrunk = []
+        c, bases = self.centre(ee), self.bases
+        for i in np.flatnonzero(self.values < clearance):
+            b = bases[i]
+            if self.on_line[i]:
+                self.radii[i] = max(float(np.hypot(c[0] - b[0], c[1] - b[1])) - clearance, 0.0)
+            else:
+                self.cut_heights[i] += float(self.values[i]) - clearance
+            shrunk.append(self.objects[i])
+        self.set_bases(bases)
+        return shrunk
 
 
 class RobotAxisCylinder:

@@ -34,6 +34,7 @@ from core.constraints import (
     INF,
     ApproachCone,
     CentreLine,
+    HeldObjectGuard,
     JointPositionLimits,
     JointVelocityLimits,
     ObjectCylinders,
@@ -44,12 +45,13 @@ from core.constraints import (
 )
 from core.geometry import ConeTrunk, PyramidTrunk
 from core.objectives import PlaneDistanceObjective, PoseObjective
+from core.packing import FreeSpot, free_spot, guard_radius, reaching, target_distance
 from core.params import ConstraintParams, ControllerParams
 from core.qp import ControlQP
 from core.robot import Jaco, pointing_down
 from core.steps import ActionKind, ExecutedAction
 
-__all__ = ["MotionController", "StepResult", "WorldState", "ControlError"]
+__all__ = ["MotionController", "StepResult", "WorldState", "ControlError", "RegionFull"]
 
 STATUSES = ("running", "converged", "stalled", "infeasible", "solver_error")
 
@@ -59,6 +61,10 @@ ACCELERATION_WIDENING = (1.0, 3.0, 10.0, None)
 
 class ControlError(ValueError):
     """An action the controller cannot set up (unknown object or location, scene without geometry)."""
+
+
+class RegionFull(ControlError):
+    """A relaxed hold into a region whose free space cannot take the held object (issue 9)."""
 
 
 @dataclass
@@ -98,7 +104,10 @@ class MotionController:
         self.constraints: list = []
         self.limits: list = []
         self.region_of_interest: PyramidTrunk | ConeTrunk | None = None
+        self.free_space: ConeTrunk | None = None
+        """The cone trunk over the free disk a relaxed hold into an occupied region lands in (issue 9)."""
         self.steps = 0
+        self._world: WorldState | None = None
         self._qp: ControlQP | None = None
         self._qdot_prev = np.zeros(6)  # last commanded joint velocity, kept across actions
         self._tmp6 = np.zeros(6)
@@ -117,6 +126,9 @@ class MotionController:
         self._stable = 0
         self._last_error = None
         self.region_of_interest = None
+        self.free_space = None
+        self._world = None
+        self._land_yaw = None
         self.constraints, self.limits = [], []
         self.objective = None
         self._qp = None
@@ -136,17 +148,23 @@ class MotionController:
             A.OBJECTS: lambda: [ObjectCylinders(self._cyl_names, self._bases(world), self.object_radius,
                                                 cp.object_cut_height, cp.object_eta_line, cp.object_eta_plane)]
             if self._cyl_names else [],
+            A.HELD_GUARD: lambda: self._held_guard(ee, world),
             A.ROBOT_AXIS: lambda: [RobotAxisCylinder(self.robot.base, cp.axis_radius, cp.axis_eta)],
             A.CENTRE_LINE: lambda: [CentreLine(world.object_base(action.object), gain=cp.line_gain, object_name=action.object)],
             A.APPROACH_CONE: lambda: [ApproachCone(cp.cone_angle, cp.cone_eta)],
-            A.REGION: lambda: [self._region(action, ee, world)],
+            A.REGION: lambda: self._region(action, ee, world),
         }
         for family in spec.constraints:
             self.constraints += builders[family]()
         if spec.objective == "pose":
             self.objective = PoseObjective(*pose_target(action.kind, action.object, action.location, world, scene, ee, self._start))
-        elif spec.relaxation.keep_orientation:
-            self.objective = PlaneDistanceObjective(self._plane(world, ee), rotation=pointing_down(A.ee_yaw(ee.rotation)))
+        elif spec.relaxation.keep_orientation or (self.free_space is not None and self.free_space.tan_phi == 0.0):
+            # straight down into a free disk of a shared region (issue 9): hold the gripper down as it goes, so
+            # the free rotation does not tilt it against the line-cone in the narrow column, turned so that
+            # the fingers open away from the objects already there (ours). From farther (the exact hold to
+            # inter went first) the thesis's free rotation: a turn on the way down the flat cone stalled it.
+            yaw = self._land_yaw if self._land_yaw is not None else A.ee_yaw(ee.rotation)
+            self.objective = PlaneDistanceObjective(self._plane(world, ee), rotation=pointing_down(yaw))
         else:
             self.objective = PlaneDistanceObjective(self._plane(world, ee))
         n_rows = sum(c.n_rows for c in self.constraints)
@@ -164,6 +182,8 @@ class MotionController:
         self._cylinders = next((c for c in self.constraints if isinstance(c, ObjectCylinders)), None)
         self._line = next((c for c in self.constraints if isinstance(c, CentreLine)), None)
         self._region_c = next((c for c in self.constraints if c.name in ("W(pi_4..7)", "W(l_cone^point)")), None)
+        self._free_c = next((c for c in self.constraints if c.name == FREE_SPACE), None)
+        self._guard = next((c for c in self.constraints if isinstance(c, HeldObjectGuard)), None)
         self._key = self._world_key(world)
         self._prev = np.zeros(self.objective.size)
         self._diff = np.zeros(self.objective.size)
@@ -189,46 +209,146 @@ class MotionController:
     def _plane(self, world: WorldState, ee):
         return relaxed_plane(self.spec.relaxation, self.action, world, self.scene, ee, self._start)
 
-    def _region(self, action, ee, world):
-        """The region of interest of a relaxed step (§5.4), set up from ``ee`` (eqs. 4.13-4.15), and its constraint."""
+    def _region(self, action, ee, world) -> list:
+        """The region of interest of a relaxed step (§5.4), set up from ``ee`` (eqs. 4.13-4.15), and its
+        constraints: the region's own trunk, and for a relaxed hold into a region that holds objects
+        also the cone trunk over the free disk it lands in (:meth:`_landing`)."""
         plane = self._plane(world, ee)
         cp = self.cp
         rule = self.spec.relaxation.region
         if rule == A.REGION_COLUMN:  # straight along the plane normal from here
             self.region_of_interest = ConeTrunk.around(plane, ee.position, cp.column_radius, ee.position, margin=0.0,
                                                        anchor=self.params.error_norm)
-            return PointCone(self.region_of_interest, cp.relaxed_region_eta)
+            return [PointCone(self.region_of_interest, cp.relaxed_region_eta)]
         if rule == A.REGION_AHEAD:  # towards the disk above the place the next relaxed hold goes down into
-            centre = self._ahead(ee, world)
-            if centre is None:  # the region moved so that the way passes the robot axis: keep the old disk
-                centre = self.region_of_interest.center if self.region_of_interest is not None else ee.position
-            radius = min(self.scene.target_radius, self.scene.target_side / 2.0)
-            self.region_of_interest = ConeTrunk.around(plane, centre, radius, ee.position, margin=cp.ahead_margin,
+            ahead = self._ahead(ee, world)
+            if ahead is None:  # the region moved so that the way passes the robot axis: keep the old disk
+                old = self.region_of_interest
+                ahead = (old.center, old.radius) if old is not None else (ee.position, cp.column_radius)
+            self.region_of_interest = ConeTrunk.around(plane, ahead[0], ahead[1], ee.position, margin=cp.ahead_margin,
                                                        anchor=self.params.error_norm)
-            return PointCone(self.region_of_interest, cp.relaxed_region_eta)
-        centre = world.region(action.location) + self._grasp_offset(ee, world)
+            return [PointCone(self.region_of_interest, cp.relaxed_region_eta)]
+        loc, offset = action.location, self._grasp_offset(ee, world)
+        centre = world.region(loc) + offset
         if self.scene.region_shape == "square":
-            self.region_of_interest = PyramidTrunk.around(plane, centre, self.scene.target_side, ee.position, margin=cp.region_margin,
-                                                           anchor=self.params.error_norm)
-            return pyramid_planes(self.region_of_interest, cp.square_eta, cp.square_safe)
-        self.region_of_interest = ConeTrunk.around(plane, centre, self.scene.target_radius, ee.position, margin=cp.region_margin,
-                                                           anchor=self.params.error_norm)
-        return PointCone(self.region_of_interest, cp.point_cone_eta)
+            self.region_of_interest = PyramidTrunk.around(plane, centre, self.scene.target_side_of(loc), ee.position,
+                                                           margin=cp.region_margin, anchor=self.params.error_norm)
+            out = [pyramid_planes(self.region_of_interest, cp.square_eta, cp.square_safe)]
+        else:
+            self.region_of_interest = ConeTrunk.around(plane, centre, self.scene.target_radius_of(loc), ee.position,
+                                                       margin=cp.region_margin, anchor=self.params.error_norm)
+            out = [PointCone(self.region_of_interest, cp.point_cone_eta)]
+        spot = self._landing(loc, ee, world)
+        if spot is not None:
+            # anchored on the target plane itself (anchor 0): a narrow disk far from the start gives a flat
+            # cone whose apex, with the region's anchor, would lie above the plane the hold must reach
+            self.free_space = ConeTrunk.around(plane, spot.center + offset, spot.radius, ee.position, margin=cp.region_margin)
+            cone = PointCone(self.free_space, cp.point_cone_eta, name=FREE_SPACE)
+            cone.labels = ("free_space",)
+            out.append(cone)
+        return out
 
-    def _ahead(self, ee, world: WorldState) -> np.ndarray:
-        """Centre of the disk a relaxed hold heads for: above the place the next relaxed hold goes down
-        into; None when there is no such place or when the straight way there passes the robot's axis
-        cylinder W(l_z) closer than ``ahead_clearance``: sliding round the cylinder towards a disk is
-        a local minimum, and the exact hold to the intermediate location (§3.3.2) is the way round."""
+    def _ahead(self, ee, world: WorldState) -> tuple[np.ndarray, float] | None:
+        """Centre and radius of the disk a relaxed hold heads for: above the place the next relaxed hold
+        goes down into (the region's target disk, or the free disk of :meth:`_landing` when the region
+        holds objects); None when there is no such place, when the region is full, or when the straight
+        way there passes the robot's axis cylinder W(l_z) closer than ``ahead_clearance``: sliding round
+        the cylinder towards a disk is a local minimum, and the exact hold to the intermediate location
+        (§3.3.2) is the way round."""
         then = self.then
         if then is None or then.kind is not ActionKind.RELAXED_HOLD or then.location not in world.regions:
             return None
-        goal = world.region(then.location) + self._grasp_offset(ee, world)
+        loc = then.location
+        try:
+            spot = self._landing(loc, ee, world)
+        except RegionFull:
+            return None  # the relaxed hold will say so, from the exact hold's intermediate location
+        if spot is None:
+            self._land_yaw = None
+            goal, radius = world.region(loc), min(self.scene.target_radius_of(loc), self.scene.target_side_of(loc) / 2.0)
+        else:  # half the free disk: the relaxed hold then starts well inside its own cone and goes straight down
+            goal, radius = spot.center, spot.radius / 2.0
+        goal = goal + self._grasp_offset(ee, world)
         a, b, base = ee.position[:2], goal[:2], self.robot.base[:2]
         ab = b - a
         t = float(np.clip((base - a) @ ab / max(float(ab @ ab), 1e-12), 0.0, 1.0))
         passing = float(np.linalg.norm(a + t * ab - base))
-        return goal if passing >= self.cp.axis_radius + self.cp.ahead_clearance else None
+        return (goal, radius) if passing >= self.cp.axis_radius + self.cp.ahead_clearance else None
+
+    # ---- the held object and the objects already resting (issue 9) ---------------------------------
+    @property
+    def guard_separation(self) -> float:
+        """Least distance between a held and a resting object's centres (core.packing.guard_radius)."""
+        l = self.scene.object_size
+        return guard_radius(l, l, self.cp.guard_margin)
+
+    def _held_guard(self, ee, world: WorldState) -> list:
+        """W(c_j^held): every resting object's cylinder on the held object's centre (none with nothing held)."""
+        held = world.held
+        names = world.resting() if held in world.objects else []
+        if not names:
+            return []
+        cp, l = self.cp, world.object_size
+        guard = HeldObjectGuard(names, np.array([world.object_base(n) for n in names]), self.guard_separation,
+                                l + l / 2.0 + cp.guard_margin, cp.guard_slope, cp.guard_eta, cp.guard_eta,
+                                offset=self._held_offset(ee, world))
+        guard.fit_start(ee)
+        return [guard]
+
+    def _held_offset(self, ee, world: WorldState) -> np.ndarray:
+        """The held object's centre in the end-effector frame, as measured now (it turns with the hand);
+        the nominal grasp (``grasp_height - l/2`` below the end-effector) when the object is not tracked
+        within one side of that."""
+        l = world.object_size
+        nominal = ee.position - [0.0, 0.0, self.scene.robot.grasp_height - l / 2.0]
+        c = world.objects[world.held][:3, 3] if world.held in world.objects else nominal
+        if float(np.linalg.norm(c - nominal)) > l:
+            c = nominal
+        return ee.rotation.T @ (c - ee.position)
+
+    def _landing(self, location: str, ee, world: WorldState) -> FreeSpot | None:
+        """The free disk of ``location``'s relaxed target the held object lands in (core.packing): in a
+        region of capacity > 1, or one a resting object's guard reaches into, the disk farthest along
+        the way in (from ``inter`` through the region's centre), so the region fills from its far
+        side; None otherwise (the thesis's relaxed hold into the whole target).
+        Raises :class:`RegionFull` when the free space left cannot take the held object."""
+        names = world.resting()
+        scene, cp = self.scene, self.cp
+        shape = scene.region_shape
+        size = scene.target_side_of(location) if shape == "square" else scene.target_radius_of(location)
+        centre = world.region(location)
+        centres = np.array([world.objects[n][:3, 3] for n in names]).reshape(-1, 3)
+        sep = self.guard_separation
+        near = reaching(shape, centre, size, centres, sep + cp.landing_radius)
+        if not near.any() and scene.capacity_of(location) <= 1:
+            return None
+        way_in = centre[:2] - np.asarray(world.regions.get("inter", scene.robot.inter), dtype=float)[:2]
+        spot = free_spot(shape, centre, size, centres[near], sep, way_in, cp.landing_radius)
+        if spot is not None:
+            self._land_yaw = A.landing_yaw(A.ee_yaw(ee.rotation), spot.center, A.neighbour_centres(world, spot.center),
+                                           world.object_size)
+        if spot is None:
+            inside, beside = self._occupants(location, world)
+            raise RegionFull(
+                f"the free space left in {location} cannot take the {world.held or 'object'}: {location} holds "
+                f"{_names(inside) or 'nothing'} ({len(inside)} of capacity {scene.capacity_of(location)})"
+                + (f" and {_names(beside)} stand{'s' if len(beside) == 1 else ''} beside it" if beside else "")
+                + f"; a centre needs {sep:.3f} m from each and a free disk of {cp.landing_radius:.3f} m inside the target")
+        return FreeSpot(np.array([spot.center[0], spot.center[1], centre[2]]), spot.radius)
+
+    def _occupants(self, location: str, world: WorldState) -> tuple[list[str], list[str]]:
+        """Resting objects whose centre lies in ``location``'s region, and those whose guard reaches into it."""
+        scene = self.scene
+        shape = scene.region_shape
+        centre = world.region(location)
+        names = world.resting()
+        if not names:
+            return [], []
+        centres = np.array([world.objects[n][:3, 3] for n in names])
+        inside = target_distance(shape, centre, scene.region_size_of(location), centres) <= 0.0
+        size = scene.target_side_of(location) if shape == "square" else scene.target_radius_of(location)
+        near = reaching(shape, centre, size, centres, self.guard_separation)
+        return [n for n, i in zip(names, inside) if i], [n for n, i, r in zip(names, inside, near) if r and not i]
 
     def _grasp_offset(self, ee, world: WorldState) -> np.ndarray:
         """Horizontal offset of the end-effector from the held object's centre (ours).
@@ -283,6 +403,9 @@ class MotionController:
         """Follow moving objects and regions: targets and constraint geometry from the current world."""
         if self._cylinders is not None:
             self._cylinders.set_bases(self._bases(world))
+        if self._guard is not None:
+            self._guard.set_bases(np.array([world.object_base(n) for n in self._guard.objects]))
+            self._guard.set_offset(self._held_offset(ee, world))
         key = self._world_key(world)
         if key == self._key:
             return
@@ -295,11 +418,21 @@ class MotionController:
             return
         self.objective.set_plane(self._plane(world, ee))
         if self._region_c is not None:  # the region moved: set the region of interest up again from here
-            fresh = self._region(act, ee, world)
-            if isinstance(fresh, PointCone):
-                self._region_c.set_trunk(fresh.trunk)
+            roi, free = self.region_of_interest, self.free_space
+            try:
+                fresh = self._region(act, ee, world)
+            except RegionFull:  # moved onto resting objects: keep landing where it was going
+                self.region_of_interest, self.free_space = roi, free
+                return
+            if isinstance(fresh[0], PointCone):
+                self._region_c.set_trunk(fresh[0].trunk)
             else:
                 self._region_c.set_planes(self.region_of_interest.planes)
+            if self._free_c is not None:
+                if len(fresh) > 1:
+                    self._free_c.set_trunk(fresh[1].trunk)
+                else:
+                    self.free_space = free
 
     def step(self, q: np.ndarray, world: WorldState) -> StepResult:
         """One control period: joint velocities for joint angles ``q`` in ``world``."""
@@ -310,6 +443,7 @@ class MotionController:
             return StepResult(np.zeros(6), "converged", 0.0, {}, f"{self.action}: gripper action, the arm does not move")
         q = np.asarray(q, dtype=float)
         ee = self.robot.forward(q)
+        self._world = world
         self._refresh(world, ee)
         err, J = self.objective.evaluate(ee)
         qp = self._qp
@@ -366,9 +500,10 @@ class MotionController:
         self._stable = self._stable + 1 if change < self._stability else 0
         if self._stable >= p.stability_count:
             return "stalled", (f"{self.action}: stalled at task error {norm:.4f} (> {p.error_norm}): the error changed less than "
-                               f"{self._stability:g} per step for {p.stability_count} steps; {self._blocking()}")
+                               f"{self._stability:g} per step for {p.stability_count} steps; {self._blocking()}{self._placing()}")
         if self.steps >= p.max_steps:
-            return "stalled", f"{self.action}: no convergence within {p.max_steps * p.period:.0f} s (task error {norm:.4f}); {self._blocking()}"
+            return "stalled", (f"{self.action}: no convergence within {p.max_steps * p.period:.0f} s (task error {norm:.4f}); "
+                               f"{self._blocking()}{self._placing()}")
         return "running", ""
 
     def distances(self) -> dict[str, float]:
@@ -376,6 +511,16 @@ class MotionController:
         if not self.constraints:
             return {}
         return dict(zip(self._labels, np.concatenate(self._values).tolist()))
+
+    def _placing(self) -> str:
+        """For a relaxed hold into a region that holds objects: which ones (the free space may not take it)."""
+        if self.action.kind is not ActionKind.RELAXED_HOLD or self._world is None:
+            return ""
+        inside, beside = self._occupants(self.action.location, self._world)
+        if not inside and not beside:
+            return ""
+        return (f"; placing into {self.action.location}, which holds {_names(inside) or 'nothing'}"
+                + (f" with {_names(beside)} beside it" if beside else "") + ": its free space may not take the object")
 
     def _blocking(self) -> str:
         """Names of the constraints at their boundary (signed distance within 2 mm)."""
@@ -385,6 +530,14 @@ class MotionController:
     def _infeasibility(self) -> str:
         neg = [f"{k} = {v * 1000:.1f} mm" for k, v in self.distances().items() if v < 0 and not k.startswith("line")]
         return ("constraints violated: " + ", ".join(neg)) if neg else "the constraints admit no joint velocity"
+
+
+FREE_SPACE = "W(l_cone^free)"
+"""Name of the point-cone over the free disk of an occupied region (ours, issue 9)."""
+
+
+def _names(names) -> str:
+    return ", ".join(names)
 
 
 def _copy_ee(ee):

@@ -17,6 +17,7 @@ object. A run stops at the first failure with a :class:`Failure` that names the 
 ``grasp_failed``          the fingers closed without holding the object
 ``grasp_lost``            the held object slipped from the grasp
 ``setup_error``           the controller could not set the action up (unknown object or region)
+``region_full``           the free space left in the destination region cannot take the held object
 ========================  ==========================================================================
 
 The executor is steppable: :meth:`Executor.step` advances one control period and returns a
@@ -36,7 +37,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from core.actions import WorldState
-from core.controller import ControlError, MotionController, StepResult
+from core.controller import ControlError, MotionController, RegionFull, StepResult
 from core.geometry import PyramidTrunk
 from core.robot import DOWN, Jaco
 from core.scene import INTER, Scene
@@ -52,6 +53,7 @@ FAILURE_REASONS = {
     "grasp_failed": "the fingers closed without holding the object",
     "grasp_lost": "the object slipped from the grasp",
     "setup_error": "the action could not be set up",
+    "region_full": "the region has no free space for the object",
     "violated": "the task can no longer be satisfied",
     "replan_limit": "too many replans",
     "no_plan": "no plan from the observed state",
@@ -161,10 +163,10 @@ def cone_angle(rotation: np.ndarray) -> float:
 def region_of(scene: Scene, world: SimWorld, name: str) -> str | None:
     """The location whose region holds cuboid ``name`` resting upright on the table, or None.
 
-    The whole footprint (the four bottom corners) must lie in the region (square side L or circle
-    radius R of §6.3.1, around the region's *current* centre), the base within
+    The whole footprint (the four bottom corners) must lie in the region (the location's own square
+    side L or circle radius R of §6.3.1, around the region's *current* centre), the base within
     :data:`RESTING_TOLERANCE` of the table top and the cuboid within :data:`UPRIGHT_TOLERANCE` of
-    upright.
+    upright. A region may hold several objects (its capacity is the planner's business).
     """
     pos, _ = world.object_pose(name)
     R = world.object_rotation(name)
@@ -178,9 +180,9 @@ def region_of(scene: Scene, world: SimWorld, name: str) -> str | None:
     for loc, centre in world.region_centers.items():
         d = corners[:, :2] - centre[:2]
         inside = (
-            np.all(np.abs(d) <= scene.square_side / 2.0)
+            np.all(np.abs(d) <= scene.side_of(loc) / 2.0)
             if scene.region_shape == "square"
-            else np.all(np.hypot(d[:, 0], d[:, 1]) <= scene.circle_radius)
+            else np.all(np.hypot(d[:, 0], d[:, 1]) <= scene.radius_of(loc))
         )
         if inside:
             return loc
@@ -355,7 +357,8 @@ class Executor:
                 "label": loc.label,
                 "center": self.world.region_centers[loc.name].tolist(),
                 "shape": s.region_shape,
-                "size": s.region_size,
+                "size": s.region_size_of(loc.name),
+                "capacity": s.capacity_of(loc.name),
             }
             for loc in s.locations
         }
@@ -387,6 +390,8 @@ class Executor:
         then = self.actions[self.index + 1] if self.index + 1 < len(self.actions) else None
         try:
             self.controller.begin(action, self.world.q, self.world_state(), then)
+        except RegionFull as exc:
+            return self._fail("region_full", f"{action}: {exc}")
         except (ControlError, KeyError, ValueError) as exc:
             return self._fail("setup_error", str(exc))
         self._roi = None
@@ -552,7 +557,8 @@ class Executor:
             "grasp_height": s.robot.grasp_height,
             "table_top": s.table_top,
             "regions": {
-                loc.name: {"label": loc.label, "shape": s.region_shape, "size": s.region_size, "colour": loc.colour}
+                loc.name: {"label": loc.label, "shape": s.region_shape, "size": s.region_size_of(loc.name), "colour": loc.colour,
+                           "capacity": s.capacity_of(loc.name)}
                 for loc in s.locations
             },
             "planes": {p.name: [*p.normal.tolist(), p.offset] for p in s.environment_planes},

@@ -45,6 +45,13 @@ class ConstraintParams:
     ahead_margin: float = 0.02
     # gain of the point-cone of the relaxed steps other than the relaxed hold (column, cone trunk ahead) (ours)
     relaxed_region_eta: float = 50.0
+    # held-object guard W(c_j^held) (ours, issue 9): cylinders of radius r_held + r_j + guard_margin around
+    # every resting object, evaluated at the held object's centre, under a conical roof of this slope
+    guard_margin: float = 0.01
+    guard_slope: float = 0.5
+    guard_eta: float = 5.0
+    # radius (m) of the free disk a relaxed hold into an occupied region lands in (ours, core.packing)
+    landing_radius: float = 0.01
 
 
 @dataclass(frozen=True)

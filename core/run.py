@@ -143,7 +143,7 @@ def report_json(scene, planning, execution, wall_seconds: float) -> dict:
             for o in scene.objects
         }
         out["regions"] = {
-            loc.name: {"label": loc.label, "center": loc.center.tolist(), "shape": scene.region_shape, "size": scene.region_size}
+            loc.name: {"label": loc.label, "center": loc.center.tolist(), "shape": scene.region_shape, "size": scene.region_size_of(loc.name)}
             for loc in scene.locations
         }
         return out

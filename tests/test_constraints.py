@@ -7,6 +7,7 @@ from core.constraints import (
     INF,
     ApproachCone,
     CentreLine,
+    HeldObjectGuard,
     JointPositionLimits,
     JointVelocityLimits,
     ObjectCylinders,
@@ -44,6 +45,9 @@ def constraints():
         "environment planes": (PlaneKeepOut("W(pi_1..3)", env, eta=5.0, safe=0.05), 5.0),
         "pyramid planes": (pyramid_planes(pyramid, eta=1.0, safe=0.0), 1.0),
         "object cylinders": (ObjectCylinders(["a", "b", "c"], bases, 0.0566, 0.15, 5.0, 5.0), 5.0),
+        # the held object's centre 2 cm under the end-effector, off its axis, turning with the hand
+        "held-object guard": (HeldObjectGuard(["a", "b", "c"], bases, [0.123, 0.2, 0.3], 0.13, 0.5, 5.0, 5.0,
+                                              offset=[0.02, 0.015, -0.01]), 5.0),
         "robot axis": (RobotAxisCylinder(np.zeros(3), 0.15, 5.0), 5.0),
         "centre line": (CentreLine(np.array([0.3, 0.1, 0.0]), gain=10.0), 10.0),
         "approach cone": (ApproachCone(0.1, 50.0), 50.0),
@@ -74,7 +78,7 @@ def test_rows_are_minus_the_gradient_of_the_guarded_function(robot, name):
             down = rows(c, robot.forward(q - dq))[2] / eta
             fd[:, i] = -(up - down) / (2 * h)
         # the semi-infinite cylinder switches rows on a kink: skip samples that straddle it
-        if name == "object cylinders":
+        if name in ("object cylinders", "held-object guard"):
             def branch(qq):
                 rows(c, robot.forward(qq))
                 return c.on_line.copy()
@@ -249,3 +253,27 @@ def test_osqp_chatter_is_dropped_and_other_output_kept(capsys):
         chatty_solve()
         print("after", end="")
     assert capsys.readouterr().out == "before\nafter"
+
+
+def test_held_object_guard_is_evaluated_at_the_held_centre_and_its_roof_turns_a_descent_aside():
+    J = np.vstack([np.hstack([np.eye(3), np.zeros((3, 3))]), np.hstack([np.zeros((3, 3)), np.eye(3)])])
+    R = 0.123
+    guard = HeldObjectGuard(["box"], np.array([[0.0, 0.0, 0.0]]), R, 0.13, 0.5, 5.0, 5.0, offset=[0.0, 0.0, -0.02])
+    # the end-effector point is outside the ee cylinder radius (0.0566) but the held centre is within R
+    beside = EndEffector(np.array([0.07, 0.0, 0.08]), np.eye(3), J)
+    A, _, hi = rows(guard, beside)
+    assert np.allclose(guard.centre(beside), [0.07, 0.0, 0.06])
+    assert guard.values[0] == pytest.approx(0.07 - R) and guard.on_line[0]  # violated: push outward
+    assert np.allclose(A[0, :3], [-0.14, 0, 0]) and hi[0] == pytest.approx(5.0 * (0.07**2 - R**2))
+    # a rotation of the hand moves the held centre (w x R o): the row's angular part is 2 (r x R o)^T
+    assert np.allclose(A[0, 3:], 2 * np.cross([0.07, 0.0, 0.0], [0.0, 0.0, -0.02]))
+    # coming down from above: the roof row has an outward horizontal component (slope 0.5)
+    above = EndEffector(np.array([0.03, 0.0, 0.26]), np.eye(3), J)
+    A, _, hi = rows(guard, above)
+    assert not guard.on_line[0]
+    assert guard.values[0] == pytest.approx(0.24 - 0.13 + 0.5 * (0.03 - R))
+    assert np.allclose(A[0, :3], [-0.5, 0.0, -1.0])
+    # a start inside the guard is fitted to just outside it (no infeasible first step)
+    assert guard.fit_start(beside) == ["box"]
+    rows(guard, beside)
+    assert guard.values[0] == pytest.approx(2e-3) and guard.radii[0] == pytest.approx(0.068)

@@ -32,6 +32,7 @@ import mujoco
 import numpy as np
 import trimesh
 
+from core.packing import initial_layout
 from core.scene import Scene
 from core.sim.meshes import converted_meshes, robot_urdf
 
@@ -249,8 +250,9 @@ def _add_environment(spec: mujoco.MjSpec, scene: Scene, config: SimConfig) -> No
 
 def _add_objects(spec: mujoco.MjSpec, scene: Scene, config: SimConfig) -> None:
     half = scene.object_size / 2
+    layout = initial_layout(scene)
     for obj in scene.objects:
-        c = scene.location(obj.initial).center
+        c = layout[obj.name]
         body = spec.worldbody.add_body(name=obj.name, pos=[c[0], c[1], scene.table_top + half])
         body.add_freejoint(name=f"{obj.name}_free")
         g = body.add_geom(
@@ -265,9 +267,10 @@ def _add_regions(spec: mujoco.MjSpec, scene: Scene) -> None:
     for loc in scene.locations:
         body = spec.worldbody.add_body(name=f"region_{loc.name}", pos=[loc.center[0], loc.center[1], z], mocap=True)
         if scene.region_shape == "square":
-            kind, size = mujoco.mjtGeom.mjGEOM_BOX, [scene.square_side / 2, scene.square_side / 2, 0.0005]
+            side = scene.side_of(loc.name)
+            kind, size = mujoco.mjtGeom.mjGEOM_BOX, [side / 2, side / 2, 0.0005]
         else:
-            kind, size = mujoco.mjtGeom.mjGEOM_CYLINDER, [scene.circle_radius, 0.0005, 0]
+            kind, size = mujoco.mjtGeom.mjGEOM_CYLINDER, [scene.radius_of(loc.name), 0.0005, 0]
         g = body.add_geom(name=f"region_{loc.name}_area", type=kind, size=size, rgba=_rgba(loc.colour, 0.6))
         g.contype = g.conaffinity = 0
 
@@ -350,8 +353,9 @@ class SimWorld:
         self.data.qpos[self._ids.arm_qpos] = q0
         self._q_ref = q0.copy()
         self._gripper_closed = False
+        layout = initial_layout(self.scene)  # several objects in one location stand apart (core.packing)
         for name in self.scene.object_names:
-            c = self.scene.location(self.scene.object(name).initial).center
+            c = layout[name]
             self.move_object(name, [c[0], c[1], self.scene.table_top + self.scene.object_size / 2])
         self.region_centers = {loc.name: np.array(loc.center, dtype=float) for loc in self.scene.locations}
         for name, c in self.region_centers.items():
