@@ -323,7 +323,10 @@ class MotionController:
         if not near.any() and scene.capacity_of(location) <= 1:
             return None
         way_in = centre[:2] - np.asarray(world.regions.get("inter", scene.robot.inter), dtype=float)[:2]
-        spot = free_spot(shape, centre, size, centres[near], sep, way_in, cp.landing_radius)
+        for landing in LANDING_FALLBACK * cp.landing_radius:  # a smaller free disk before giving up
+            spot = free_spot(shape, centre, size, centres[near], sep, way_in, float(landing))
+            if spot is not None:
+                break
         if spot is not None:
             self._land_yaw = A.landing_yaw(A.ee_yaw(ee.rotation), spot.center, A.neighbour_centres(world, spot.center),
                                            world.object_size)
@@ -333,7 +336,7 @@ class MotionController:
                 f"the free space left in {location} cannot take the {world.held or 'object'}: {location} holds "
                 f"{_names(inside) or 'nothing'} ({len(inside)} of capacity {scene.capacity_of(location)})"
                 + (f" and {_names(beside)} stand{'s' if len(beside) == 1 else ''} beside it" if beside else "")
-                + f"; a centre needs {sep:.3f} m from each and a free disk of {cp.landing_radius:.3f} m inside the target")
+                + f"; a centre needs {sep:.3f} m from each and a free disk of at least {LANDING_FALLBACK[-1] * cp.landing_radius:.3f} m inside the target")
         return FreeSpot(np.array([spot.center[0], spot.center[1], centre[2]]), spot.radius)
 
     def _occupants(self, location: str, world: WorldState) -> tuple[list[str], list[str]]:
@@ -531,6 +534,9 @@ class MotionController:
         neg = [f"{k} = {v * 1000:.1f} mm" for k, v in self.distances().items() if v < 0 and not k.startswith("line")]
         return ("constraints violated: " + ", ".join(neg)) if neg else "the constraints admit no joint velocity"
 
+
+LANDING_FALLBACK = np.array([1.0, 0.5, 0.2])
+"""Free-disk radii tried, as fractions of ``landing_radius``, before a region counts as full (ours)."""
 
 FREE_SPACE = "W(l_cone^free)"
 """Name of the point-cone over the free disk of an occupied region (ours, issue 9)."""

@@ -93,4 +93,6 @@ def test_a_local_minimum_is_reported_as_stalled_with_the_blocking_constraints(me
     res = ex.run()
     assert res.failure is not None, "the book in the corridor should trap the end-effector"
     assert res.failure.reason == "stalled" and res.failure.action.kind is ActionKind.RELAXED_HOLD
-    assert "cylinder:book" in res.failure.message and FAILURE_REASONS["stalled"] in str(res.failure)
+    # the held meat's guard around the book (issue 9) or the end-effector's cylinder, whichever it meets first
+    assert ("guard:book" in res.failure.message or "cylinder:book" in res.failure.message)
+    assert FAILURE_REASONS["stalled"] in str(res.failure)
