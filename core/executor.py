@@ -358,7 +358,6 @@ class Executor:
                 "center": self.world.region_centers[loc.name].tolist(),
                 "shape": s.region_shape,
                 "size": s.region_size_of(loc.name),
-                "capacity": s.capacity_of(loc.name),
             }
             for loc in s.locations
         }

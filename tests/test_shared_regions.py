@@ -25,7 +25,7 @@ FLOOR = -1e-3  # signed distances (m) and the line-cone's angle (rad) may dip th
 L = 0.08
 
 
-def shared_scene(shape: str = "square", box_capacity: int = 3, at: dict | None = None):
+def shared_scene(shape: str = "square", box_capacity: int = 3, at: dict | None = None, box=(0.30, 0.15)):
     """Three sources, a box (side 0.30 / radius 0.15, ``box_capacity``) and a bystander location."""
     default = {"a": "s1", "b": "s2", "c": "s3", "d": "by"}
     objects = default | (at or {})
@@ -41,8 +41,8 @@ def shared_scene(shape: str = "square", box_capacity: int = 3, at: dict | None =
         "table": {"top": 0.0, "x": [-0.5, 0.8], "y": [-0.6, 0.7], "margin": 0.005},
     }
     scene = scene_from_dict(data, source="<test>")
-    box = dict(capacity=box_capacity, square_side=0.30, circle_radius=0.15) if box_capacity > 1 else {}
-    locations = tuple(dataclasses.replace(loc, **box) if loc.name == "box" else loc for loc in scene.locations)
+    own = dict(capacity=box_capacity, square_side=box[0], circle_radius=box[1]) if box_capacity > 1 else {}
+    locations = tuple(dataclasses.replace(loc, **own) if loc.name == "box" else loc for loc in scene.locations)
     objs = tuple(dataclasses.replace(o, initial=objects[o.name]) for o in scene.objects)
     return dataclasses.replace(scene, locations=locations, objects=objs)
 
@@ -93,12 +93,16 @@ def test_several_objects_start_apart_in_one_location(shape):
 
 
 def test_a_full_region_refuses_the_relaxed_hold_naming_what_it_holds():
-    scene = shared_scene("circle", at={"a": "box", "b": "box", "c": "box"})
+    """A bowl of radius 0.13 with two cuboids at opposite sides has no disk left 12.3 cm from both."""
+    scene = shared_scene("circle", box_capacity=2, at={"a": "box", "b": "box"}, box=(0.26, 0.13))
     world = WorldState.initial(scene)
     world.held = "d"
     ctrl = MotionController(scene)
-    with pytest.raises(RegionFull, match=r"free space left in box cannot take the d: box holds a, b, c \(3 of capacity 3\)"):
+    with pytest.raises(RegionFull, match=r"free space left in box cannot take the d: box holds a, b \(2 of capacity 2\)"):
         ctrl.begin(ExecutedAction(ActionKind.RELAXED_HOLD, "d", "box"), np.array(HOME), world)
+    from core.executor import FAILURE_REASONS
+
+    assert "region_full" in FAILURE_REASONS
 
 
 # ---- MuJoCo --------------------------------------------------------------------------------------------
