@@ -24,6 +24,7 @@ SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0)
 PRIMITIVES = {
     "planes": "walls and table planes",
     "cylinders": "object cylinders",
+    "guards": "held-object guards",
     "z_cylinder": "robot z-axis cylinder",
     "centre_line": "object centre line",
     "line_cone": "line-cone",

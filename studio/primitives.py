@@ -3,7 +3,8 @@
 Each family reads the ``geometry`` of the active ``core.constraints`` objects: the walls and table
 planes (eq. 4.8) as translucent patches, the object cylinders cut by their planes (eqs. 4.9-4.10),
 the robot z-axis cylinder (eq. 4.11), the object centre line (eq. 4.12) and the line-cone about the
-approach axis. A family is drawn only while its toggle is on, and redrawn only when it changes.
+approach axis, and the held-object guards (the resting objects' cylinders on the held object, issue 9)
+like the object cylinders. A family is drawn only while its toggle is on, and redrawn only when it changes.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ PLANE_PATCH = 0.6
 COLOURS = {
     "planes": (255, 120, 40),
     "cylinders": (255, 170, 0),
+    "guards": (0, 170, 200),
     "z_cylinder": (60, 200, 90),
     "centre_line": (150, 60, 200),
     "line_cone": (230, 40, 40),
@@ -56,6 +58,8 @@ def families(constraints) -> dict[str, list]:
             out["planes"].append(c)
         elif kind == "ObjectCylinders":
             out["cylinders"].append(c)
+        elif kind == "HeldObjectGuard":  # the resting objects' cylinders on the held object (issue 9)
+            out["guards"].append(c)
         elif kind == "RobotAxisCylinder":
             out["z_cylinder"].append(c)
         elif kind == "CentreLine":
@@ -103,7 +107,7 @@ class PrimitiveView:
             g = c.geometry
             if fam == "planes":
                 parts.append(tuple(np.round(np.concatenate([p.normal for p in g] + [[p.offset for p in g]]), 4)))
-            elif fam == "cylinders":
+            elif fam in ("cylinders", "guards"):
                 parts.append(tuple(np.round(c.bases.ravel(), 3)))
             elif fam == "z_cylinder":
                 parts.append(float(c.radius))
@@ -124,12 +128,12 @@ class PrimitiveView:
                     centre = ee - (float(n @ ee) - plane.offset) * n
                     yield api.add_box(f"/primitives/planes/{i}_{j}", col, (PLANE_PATCH, PLANE_PATCH, 0.001), position=centre,
                                       wxyz=_quat_z_to(n), opacity=0.25, cast_shadow=False, receive_shadow=False)
-            elif fam == "cylinders":
+            elif fam in ("cylinders", "guards"):  # a guard is drawn up to its roof's rim
                 for j, (cyl, cut) in enumerate(g):
                     base = np.asarray(cyl.axis.point, dtype=float)
                     base = np.array([base[0], base[1], c.bases[j][2]])
                     h = float(cut.offset - base[2])
-                    yield api.add_cylinder(f"/primitives/cylinders/{i}_{j}", radius=cyl.radius, height=h, color=col,
+                    yield api.add_cylinder(f"/primitives/{fam}/{i}_{j}", radius=cyl.radius, height=h, color=col,
                                            position=base + [0, 0, h / 2], opacity=0.25, cast_shadow=False, receive_shadow=False)
             elif fam == "z_cylinder":
                 b = np.asarray(g.axis.point, dtype=float)

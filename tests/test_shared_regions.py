@@ -175,3 +175,18 @@ def test_picking_from_a_shared_region_takes_that_object_and_leaves_its_neighbour
         assert np.linalg.norm(ex.world.object_pose(n)[0] - start[n]) < 0.01, n
         assert region_of(scene, ex.world, n) == "box"
     assert_safe(res)
+
+
+def test_the_studio_draws_the_guards_as_their_own_primitive_family():
+    from core.constraints import HeldObjectGuard, ObjectCylinders
+    from studio.panels import PRIMITIVES
+    from studio.primitives import COLOURS, families
+
+    bases = np.array([[0.1, 0.4, 0.0]])
+    guard = HeldObjectGuard(["a"], bases, 0.123, 0.13, 0.5, 5.0, 5.0)
+    cylinders = ObjectCylinders(["a"], bases, 0.0566, 0.15, 5.0, 5.0)
+    groups = families([guard, cylinders])
+    assert groups["guards"] == [guard] and groups["cylinders"] == [cylinders]
+    assert set(PRIMITIVES) == set(COLOURS)
+    (cyl, cut), = guard.geometry
+    assert cyl.radius == pytest.approx(0.123) and cut.offset == pytest.approx(0.13)
