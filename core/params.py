@@ -25,6 +25,10 @@ class ConstraintParams:
     object_eta_line: float = 5.0
     object_eta_plane: float = 5.0
     object_cut_height: float = 0.15  # d_pi,safe: height of the cut plane above the table top (our reading)
+    # while an object is held, widen the other objects' cylinders by its circumscribed radius l sqrt(2)/2,
+    # so that the carried cuboid, not only the end-effector point, keeps clear of them (ours; campaigns
+    # found held objects knocking resting ones off their regions during relaxed holds)
+    carried_clearance: bool = True
     # robot z-axis cylinder W(l_z) (eq. 4.11)
     axis_eta: float = 5.0
     axis_radius: float = 0.15
@@ -39,8 +43,9 @@ class ConstraintParams:
     region_margin: float = 1e-3
     # radius (m) of the vertical column a relaxed post-grasp hold or post-place move rises in (ours)
     column_radius: float = 0.025
-    # the relaxed hold heads straight for the destination only if that way keeps this far (m) outside W(l_z) (ours)
-    ahead_clearance: float = 0.05
+    # the relaxed hold heads straight for the destination only if that way keeps this far (m) outside W(l_z)
+    # (ours; 0.05 let a campaign's hold from cool to heat, passing 0.2 m from the axis, stall against it)
+    ahead_clearance: float = 0.08
     # extra room (m) at the start height of the cone trunk ahead: the arm still rises from the step before (ours)
     ahead_margin: float = 0.02
     # gain of the point-cone of the relaxed steps other than the relaxed hold (column, cone trunk ahead) (ours)

@@ -277,3 +277,32 @@ def test_random_tasks_are_co_safe_and_plan_with_the_drawn_number_of_transfers(sc
 def test_wilson_interval_matches_published_values(k, n, expected):
     lo, hi = wilson(k, n)
     assert lo == pytest.approx(expected[0], abs=1e-4) and hi == pytest.approx(expected[1], abs=1e-4)
+
+
+RUN_48 = {"centers": {"book": [0.29505, 0.38015], "cool": [-0.21987, -0.37834], "heat": [-0.20594, 0.38760],
+                      "pen": [0.30611, -0.33991], "pers1": [0.48009, 0.11939], "pers2": [0.47479, -0.09071],
+                      "prep": [0.01065, 0.42958], "wait": [-0.00056, -0.41246]},
+          "placement": {"book": "pen", "meat": "heat", "pen": "book", "salad": "wait"}, "shape": "circle"}
+"""Run 48 of the seed-1 assistive campaign: carrying the pen from book to cool passes by the salad at wait."""
+
+
+@pytest.mark.parametrize("clearance", [True, False])
+def test_a_carried_object_keeps_clear_of_resting_ones(scene, clearance):
+    """The failure class the first campaign found: the object cylinders guard the end-effector point,
+    so without ``carried_clearance`` the carried pen knocks the salad off its region (read from MuJoCo)."""
+    from core.controller import MotionController
+    from core.executor import Executor, region_of
+    from core.params import ConstraintParams
+
+    varied = Variant.from_json(RUN_48).apply(scene)
+    plan = plan_task(varied, "F pen.cool").plan
+    ctrl = MotionController(varied, constraint_params=ConstraintParams(carried_clearance=clearance))
+    ex = Executor(varied, plan.actions, controller=ctrl, record=False)
+    result = ex.run()
+    assert result.executed, result.failure
+    salad = ex.world.object_pose("salad")[0]
+    moved = float(np.linalg.norm(salad[:2] - np.array(RUN_48["centers"]["wait"])))
+    if clearance:
+        assert moved < 1e-3 and region_of(varied, ex.world, "salad") == "wait"
+    else:
+        assert moved > 0.01 and region_of(varied, ex.world, "salad") is None

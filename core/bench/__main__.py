@@ -10,6 +10,7 @@ BENCHES = {
     "constraints": "point-cone vs four-plane constraint cost and one full relaxed-hold control step",
     "execution": "thesis task 2 in MuJoCo: simulated vs wall-clock seconds",
     "replan": "the task loop's replanning step: observed state -> new plan (disturbances, random states)",
+    "campaign": "campaign throughput with 1 and 2 local workers (runs per minute, speed-up)",
 }
 
 

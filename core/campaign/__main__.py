@@ -7,16 +7,19 @@ stdout). Rerunning the same command resumes; ``--only INDEX`` reruns one run in 
 its trace and figures.
 
 Exit status: 0 when every run is recorded, 2 on invalid input (before anything runs), 130 when
-interrupted (the rows so far are kept; rerun to resume).
+interrupted by Ctrl-C or SIGTERM (the rows so far are kept; rerun to resume).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import re
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from core.actions import RELAX_LEVELS
@@ -161,6 +164,23 @@ def _only(spec: CampaignSpec, out: Path, index: int, as_json: bool) -> int:
     return EXIT_OK
 
 
+@contextlib.contextmanager
+def _sigterm_as_ctrl_c():
+    """SIGTERM (a batch system, ``kill``) stops a campaign like Ctrl-C: rows kept, exit 130."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     out = Path(args.out)
@@ -171,7 +191,8 @@ def main(argv: list[str] | None = None) -> int:
         engine = RayEngine(args.ray, args.workers) if args.ray is not None else LocalEngine(args.workers)
         if args.only is not None:
             return _only(spec, out, args.only, args.json)
-        results = run_campaign(spec, out, args.runs, engine, progress=not args.no_progress)
+        with _sigterm_as_ctrl_c():
+            results = run_campaign(spec, out, args.runs, engine, progress=not args.no_progress)
     except (BadInput, TaskFileError, CampaignDirError, EngineError, VariantError, GenerationError) as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

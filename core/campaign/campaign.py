@@ -53,7 +53,7 @@ def run_campaign(spec: CampaignSpec, out: Path, runs: int, engine, progress: boo
         if bar is not None:
             bar.close()
         count = len(ResultsFile(out).load()) - before  # rows on disk, even if Ctrl-C came amid a write
-        if count:
+        if count > 0:
             session = {"started": started, "engine": engine.name, "workers": engine.workers, "runs": count,
                        "elapsed": time.perf_counter() - t0}
             with open(out / SESSIONS, "a", encoding="utf-8") as fh:
