@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parent.parent
 TASKS = "F meat.heat\nF pen.pers  # one transfer each: short runs\n"
 SMALL = ["--runs", "6", "--seed", "7", "--regions", "both", "--shuffle", "--transfers", "1", "--depth", "1", "--no-progress"]
 """The CI campaign: 6 random one-transfer tasks on shuffled, jittered scenes of both shapes."""
-ROW_KEYS = {"index", "seed", "formula", "variant", "wanted_transfers", "satisfiable", "executed", "reason", "message",
+ROW_KEYS = {"index", "seed", "formula", "variant", "wanted_transfers", "disturbances", "satisfiable", "executed", "reason", "message",
             "transfers", "actions", "actions_executed", "replans", "min_signed_distance", "worst_tilt", "misplaced",
             "sim_seconds", "planning_seconds", "wall_seconds"}
 
@@ -210,6 +210,7 @@ def test_ray_gives_the_same_rows_as_local_workers(small, tmp_path, capsys):
         (["--runs", "2", "--jitter", "-0.1"], "--jitter -0.1"),
         (["--runs", "2", "--only", "2"], "--only 2: the campaign has runs 0..1"),
         (["--runs", "2", "--regions", "hexagon"], "invalid choice"),
+        (["--runs", "2", "--disturb-rate", "-1"], "--disturb-rate -1.0"),
     ],
 )
 def test_bad_options_exit_2_with_a_message_before_anything_runs(argv, message, tmp_path, capsys):
@@ -306,3 +307,20 @@ def test_a_carried_object_keeps_clear_of_resting_ones(scene, clearance):
         assert moved < 1e-3 and region_of(varied, ex.world, "salad") == "wait"
     else:
         assert moved > 0.01 and region_of(varied, ex.world, "salad") is None
+
+
+def test_disturbances_are_drawn_per_run_at_free_locations():
+    text = (SCENES_DIR / "assistive.toml").read_text()
+    spec = CampaignSpec(text, "assistive", seed=3, shuffle=True, tasks=("F meat.heat",), disturb_rate=2.0)
+    quiet = CampaignSpec(text, "assistive", seed=3, shuffle=True, tasks=("F meat.heat",))
+    counts = []
+    for i in range(40):
+        setup = spec.setup(i)
+        assert setup.disturbances == spec.setup(i).disturbances  # fixed by (seed, index)
+        assert quiet.setup(i).variant == setup.variant and quiet.setup(i).disturbances == ()
+        starts = set(setup.variant.placement.values())
+        for d in setup.disturbances:
+            assert 1.0 <= d.time <= 20.0 and d.object in setup.scene.object_names and d.where not in starts
+        assert [d.time for d in setup.disturbances] == sorted(d.time for d in setup.disturbances)
+        counts.append(len(setup.disturbances))
+    assert 1.0 < np.mean(counts) < 3.0

@@ -73,6 +73,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-budget", type=float, default=10.0, metavar="SECONDS", help="planning time budget per run (default: 10)")
     p.add_argument("--action-time-limit", type=float, default=ExecutionConfig.action_time_limit, metavar="SECONDS",
                    help=f"simulated seconds each action may take (default: {ExecutionConfig.action_time_limit:g})")
+    p.add_argument("--disturb-rate", type=float, default=0.0, metavar="R",
+                   help="mean number of people per run who move a random object to a free location at a random time "
+                   "(Poisson; the task loop replans) (default: 0)")
     p.add_argument("--relax", choices=RELAX_LEVELS, default=ControllerParams.relax,
                    help=f"relax level of the controller, as in core.run (default: {ControllerParams.relax})")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
@@ -111,6 +114,7 @@ def spec_from_args(args) -> CampaignSpec:
         (args.workers < 1, f"--workers {args.workers}: must be at least 1"),
         (not 1 <= args.depth <= 4, f"--depth {args.depth}: give 1 to 4"),
         (args.time_budget <= 0, "--time-budget must be positive"),
+        (not 0 <= args.disturb_rate <= 10, f"--disturb-rate {args.disturb_rate}: give a mean number of disturbances per run, 0 to 10"),
         (args.action_time_limit <= 0, "--action-time-limit must be positive"),
         (args.only is not None and not 0 <= args.only < args.runs, f"--only {args.only}: the campaign has runs 0..{args.runs - 1}"),
     ]
@@ -135,6 +139,7 @@ def spec_from_args(args) -> CampaignSpec:
         time_budget=args.time_budget,
         action_time_limit=args.action_time_limit,
         relax=args.relax,
+        disturb_rate=args.disturb_rate,
         crash=_crash(),
     )
     spec.setup(args.only or 0)  # the variant rules and task options can be met at all

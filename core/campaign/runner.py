@@ -2,15 +2,16 @@
 
 A row (one line of ``results.jsonl``)::
 
-    {"index", "seed", "formula", "variant": {"shape", "centers", "placement"}, "wanted_transfers",
+    {"index", "seed", "formula", "variant": {"shape", "centers", "placement"}, "wanted_transfers", "disturbances",
      "satisfiable", "executed", "reason", "message", "transfers", "actions", "actions_executed",
      "replans", "min_signed_distance": {constraint: m or rad}, "worst_tilt", "misplaced",
      "sim_seconds", "planning_seconds", "wall_seconds"}
 
-``reason`` is None for a success, else the executor's failure reason (``stalled``, ``time_limit``,
-... see :mod:`core.executor`), the planner's status (``no_plan``, ``timeout``), ``misplaced`` (the
-plan ran to the end but an object does not rest upright in the region the plan put it in, read from
-MuJoCo physics by :func:`core.executor.region_of`) or ``error`` (the run raised or killed its worker;
+``reason`` is None for a success, else the task loop's failure reason (``stalled``, ``time_limit``,
+``violated``, ... see :mod:`core.executor` and :mod:`core.taskloop`), the planner's status
+(``no_plan``, ``timeout``), ``misplaced`` (the plan ran to the end without a replan but an object
+does not rest upright in the region the plan put it in, read from MuJoCo physics by
+:func:`core.executor.region_of`) or ``error`` (the run raised or killed its worker;
 ``message`` is the traceback's last line). ``worst_tilt`` is the largest angle (rad) of the
 end-effector approach axis to the downward vertical over the run (the line-cone of Fig. 6.8).
 Every field but ``planning_seconds`` and ``wall_seconds`` is the same whenever the run is repeated.
@@ -55,7 +56,8 @@ def run_one(spec: CampaignSpec, index: int, trace_path=None, stdout_guard=quiet_
         raise RuntimeError(f"injected crash in run {index}")
     config = replace(ExecutionConfig(), action_time_limit=spec.action_time_limit)
     with stdout_guard():
-        planning, execution = run(setup.scene, setup.formula, time_budget=spec.time_budget, config=config, relax=spec.relax)
+        planning, execution = run(setup.scene, setup.formula, time_budget=spec.time_budget, config=config, relax=spec.relax,
+                                  disturbances=setup.disturbances)
     report = report_json(setup.scene, planning, execution, 0.0)
     failure = report["failure"]
     row = {
@@ -64,6 +66,7 @@ def run_one(spec: CampaignSpec, index: int, trace_path=None, stdout_guard=quiet_
         "formula": setup.formula,
         "variant": setup.variant.to_json(),
         "wanted_transfers": setup.wanted_transfers,
+        "disturbances": [str(d) for d in setup.disturbances],
         "satisfiable": report["satisfiable"],
         "executed": report["executed"],
         "reason": None if failure is None else failure["reason"],
@@ -71,7 +74,7 @@ def run_one(spec: CampaignSpec, index: int, trace_path=None, stdout_guard=quiet_
         "transfers": len(report["transfers"]),
         "actions": report["actions"],
         "actions_executed": report["actions_executed"],
-        "replans": len(execution.replans),
+        "replans": 0 if execution is None else len(execution.replans),
         "min_signed_distance": report["min_signed_distance"],
         "worst_tilt": None,
         "misplaced": {},
@@ -84,7 +87,7 @@ def run_one(spec: CampaignSpec, index: int, trace_path=None, stdout_guard=quiet_
             row["worst_tilt"] = float(execution.trace.arrays["cone_angle"].max())
             if trace_path is not None:
                 execution.trace.save(trace_path)
-        if execution.executed:
+        if execution.executed and not row["replans"]:  # after a replan the task loop's own end check judges
             row["misplaced"] = _misplaced(planning, report)
             if row["misplaced"]:
                 row["reason"] = "misplaced"

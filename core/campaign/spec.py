@@ -19,9 +19,12 @@ from core.campaign.tasks import RandomTasks, random_task
 from core.campaign.variants import Variant, draw_variant
 from core.params import ControllerParams
 from core.scene import Scene, scene_from_dict
+from core.taskloop import Disturbance
 
-VARIANT_STREAM, TASK_STREAM = 0, 1
+VARIANT_STREAM, TASK_STREAM, DISTURB_STREAM = 0, 1, 2
 """Independent random streams of a run (so a task never shifts when the variant rules change)."""
+DISTURB_WINDOW = (1.0, 20.0)
+"""Simulated seconds within which a drawn disturbance happens (uniformly)."""
 
 
 @lru_cache(maxsize=4)
@@ -38,6 +41,7 @@ class RunSetup:
     variant: Variant
     formula: str
     wanted_transfers: int | None
+    disturbances: tuple[Disturbance, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -55,6 +59,8 @@ class CampaignSpec:
     time_budget: float = 10.0
     action_time_limit: float = 30.0
     relax: str = ControllerParams.relax
+    disturb_rate: float = 0.0
+    """Mean number of disturbances (a person moving an object, :class:`core.taskloop.Disturbance`) per run."""
     crash: tuple[int, str] | None = field(default=None, compare=False)
     """Fault injection for tests: (index, "exit" | "raise") makes that run kill or fail its worker."""
 
@@ -62,21 +68,34 @@ class CampaignSpec:
     def base_scene(self) -> Scene:
         return _base_scene(self.scene_text, self.scene_source)
 
-    def rngs(self, index: int) -> tuple[np.random.Generator, np.random.Generator]:
-        """The variant and task generators of run ``index``, seeded by (seed, index)."""
-        children = np.random.SeedSequence([self.seed, index]).spawn(2)
-        return np.random.default_rng(children[VARIANT_STREAM]), np.random.default_rng(children[TASK_STREAM])
+    def rngs(self, index: int) -> tuple[np.random.Generator, ...]:
+        """The variant, task and disturbance generators of run ``index``, seeded by (seed, index)."""
+        return tuple(np.random.default_rng(c) for c in np.random.SeedSequence([self.seed, index]).spawn(3))
+
+    def disturbances(self, scene: Scene, rng: np.random.Generator) -> tuple[Disturbance, ...]:
+        """Poisson(``disturb_rate``) people, each moving a random object at a uniform time of
+        :data:`DISTURB_WINDOW` to a location that no object starts at."""
+        free = [loc for loc in scene.location_names if loc not in scene.initial_placement.values()]
+        if self.disturb_rate <= 0 or not free:
+            return ()
+        out = []
+        for _ in range(int(rng.poisson(self.disturb_rate))):
+            t = float(rng.uniform(*DISTURB_WINDOW))
+            obj = scene.object_names[int(rng.integers(len(scene.object_names)))]
+            out.append(Disturbance(round(t, 3), obj, free[int(rng.integers(len(free)))]))
+        return tuple(sorted(out, key=lambda d: d.time))
 
     def setup(self, index: int) -> RunSetup:
         """The varied scene, variant and formula of run ``index`` (deterministic)."""
         base = self.base_scene
-        variant_rng, task_rng = self.rngs(index)
+        variant_rng, task_rng, disturb_rng = self.rngs(index)
         variant = draw_variant(base, variant_rng, self.jitter, self.shuffle, self.shapes)
         scene = variant.apply(base)
+        people = self.disturbances(scene, disturb_rng)
         if self.tasks is not None:
-            return RunSetup(index, scene, variant, self.tasks[index % len(self.tasks)], None)
+            return RunSetup(index, scene, variant, self.tasks[index % len(self.tasks)], None, people)
         formula, wanted = random_task(scene, task_rng, self.random)
-        return RunSetup(index, scene, variant, formula, wanted)
+        return RunSetup(index, scene, variant, formula, wanted, people)
 
     def identity(self) -> dict:
         """The options that must match for a rerun to resume (``campaign.json``)."""

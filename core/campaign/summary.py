@@ -105,6 +105,8 @@ def summarize(rows: list[dict], campaign: dict, sessions: list[dict]) -> dict:
         "failures": dict(sorted(failures.items(), key=lambda kv: -kv[1]["count"])),
         "by_shape": {k: _rate(v) for k, v in sorted(by_shape.items())},
         "by_transfers": {str(k): _rate(v) for k, v in sorted(by_transfers.items(), key=lambda kv: (kv[0] is None, kv[0] or 0))},
+        "disturbed": _rate([r for r in rows if r.get("disturbances")]),
+        "replans": {"runs": sum(1 for r in rows if r.get("replans")), "total": sum(r.get("replans") or 0 for r in rows)},
         "worst_margin": margins(rows),
         "tilt_deg": _percentiles(tilt),
         "timing": {
@@ -156,6 +158,9 @@ def markdown(s: dict) -> str:
     lines += [f"| {k} | {f['count']} | {f['example']} | {(f['message'] or '').replace('|', '/')} |" for k, f in s["failures"].items()]
     if not s["failures"]:
         lines.append("| (none) | 0 | | |")
+    if s["disturbed"]["runs"]:
+        lines += ["", f"Runs with disturbances (a person moving an object): {_pct(s['disturbed'])}; "
+                  f"{s['replans']['total']} replans in {s['replans']['runs']} runs."]
     lines += ["", "| region shape | success |", "| --- | --- |"]
     lines += [f"| {k} | {_pct(v)} |" for k, v in s["by_shape"].items()]
     lines += ["", "| transfers | success |", "| ---: | --- |"]
