@@ -145,7 +145,7 @@ class MotionController:
         builders = {
             A.VELOCITY: self._limits,
             A.ENVIRONMENT: lambda: [PlaneKeepOut.of("W(pi_1..3)", scene.environment_planes, cp.env_eta, cp.env_safe)],
-            A.OBJECTS: lambda: [ObjectCylinders(self._cyl_names, self._bases(world), self._cylinder_radius(world),
+            A.OBJECTS: lambda: [ObjectCylinders(self._cyl_names, self._bases(world), self.object_radius,
                                                 cp.object_cut_height, cp.object_eta_line, cp.object_eta_plane)]
             if self._cyl_names else [],
             A.HELD_GUARD: lambda: self._held_guard(ee, world),
@@ -367,12 +367,6 @@ class MotionController:
         offset = ee.position - world.objects[held][:3, 3]
         offset[2] = 0.0
         return offset if float(np.linalg.norm(offset)) < world.object_size else np.zeros(3)
-
-    def _cylinder_radius(self, world: WorldState) -> float:
-        """R of the object cylinders W(c_j) (Table 6.2), plus the held cuboid's circumscribed radius
-        while an object is carried (``ConstraintParams.carried_clearance``, ours)."""
-        carried = world.held is not None and self.cp.carried_clearance
-        return self.object_radius + (world.object_size * np.sqrt(2.0) / 2.0 if carried else 0.0)
 
     def _bases(self, world: WorldState) -> list[tuple[float, float, float]]:
         """Base centres of the objects with a cylinder: centre minus half a side along each one's z axis

@@ -25,10 +25,6 @@ class ConstraintParams:
     object_eta_line: float = 5.0
     object_eta_plane: float = 5.0
     object_cut_height: float = 0.15  # d_pi,safe: height of the cut plane above the table top (our reading)
-    # while an object is held, widen the other objects' cylinders by its circumscribed radius l sqrt(2)/2,
-    # so that the carried cuboid, not only the end-effector point, keeps clear of them (ours; campaigns
-    # found held objects knocking resting ones off their regions during relaxed holds)
-    carried_clearance: bool = True
     # robot z-axis cylinder W(l_z) (eq. 4.11)
     axis_eta: float = 5.0
     axis_radius: float = 0.15

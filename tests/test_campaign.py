@@ -25,6 +25,7 @@ from core.campaign.summary import wilson
 from core.campaign.tasks import RandomTasks, random_task
 from core.campaign.variants import REGION_GAP, Variant, draw_variant
 from core.planner import plan_task
+from core.run import run
 from core.scene import SCENES_DIR, load_scene
 from core.trace import Trace
 
@@ -287,26 +288,17 @@ RUN_48 = {"centers": {"book": [0.29505, 0.38015], "cool": [-0.21987, -0.37834], 
 """Run 48 of the seed-1 assistive campaign: carrying the pen from book to cool passes by the salad at wait."""
 
 
-@pytest.mark.parametrize("clearance", [True, False])
-def test_a_carried_object_keeps_clear_of_resting_ones(scene, clearance):
-    """The failure class the first campaign found: the object cylinders guard the end-effector point,
-    so without ``carried_clearance`` the carried pen knocks the salad off its region (read from MuJoCo)."""
-    from core.controller import MotionController
-    from core.executor import Executor, region_of
-    from core.params import ConstraintParams
+def test_a_carried_object_keeps_clear_of_resting_ones(scene):
+    """The failure class the first campaign found (the object cylinders guard the end-effector point
+    only): carrying the pen knocked the salad off its region. The held-object guard W(c_j^held) keeps
+    the salad where it was, read from MuJoCo."""
 
     varied = Variant.from_json(RUN_48).apply(scene)
-    plan = plan_task(varied, "F pen.cool").plan
-    ctrl = MotionController(varied, constraint_params=ConstraintParams(carried_clearance=clearance))
-    ex = Executor(varied, plan.actions, controller=ctrl, record=False)
-    result = ex.run()
-    assert result.executed, result.failure
-    salad = ex.world.object_pose("salad")[0]
-    moved = float(np.linalg.norm(salad[:2] - np.array(RUN_48["centers"]["wait"])))
-    if clearance:
-        assert moved < 1e-3 and region_of(varied, ex.world, "salad") == "wait"
-    else:
-        assert moved > 0.01 and region_of(varied, ex.world, "salad") is None
+    planning, execution = run(varied, "F pen.cool")
+    assert execution.executed, execution.failure
+    salad = np.array(execution.final_objects["salad"]["position"])
+    assert np.linalg.norm(salad[:2] - np.array(RUN_48["centers"]["wait"])) < 1e-3
+    assert execution.final_objects["salad"]["location"] == "wait"
 
 
 def test_disturbances_are_drawn_per_run_at_free_locations():
