@@ -185,10 +185,8 @@ class MotionController:
         self._free_c = next((c for c in self.constraints if c.name == FREE_SPACE), None)
         self._guard = next((c for c in self.constraints if isinstance(c, HeldObjectGuard)), None)
         self._key = self._world_key(world)
-        self._prev = np.zeros(self.objective.size)
-        self._diff = np.zeros(self.objective.size)
-        self._damping = self.params.damping * np.eye(6)
-        self._smooth = self.params.smoothing * np.eye(6)
+        self._prev = [0.0] * self.objective.size  # task error at the last step (plain floats: a few, every step)
+        self._regularise = (self.params.damping + self.params.smoothing) * np.eye(6)
 
     def _joint_box(self, q: np.ndarray) -> None:
         """The QP's box from the joint position and velocity limits W(qdot) at ``q``."""
@@ -449,31 +447,30 @@ class MotionController:
         self._world = world
         self._refresh(world, ee)
         err, J = self.objective.evaluate(ee)
-        qp = self._qp
-        p = self.params
-        Jt = J.T
-        np.dot(Jt, J, out=qp.H)
-        qp.H += self._damping  # H = J^T J + lambda I
-        np.dot(Jt, err, out=qp.g)
-        qp.g *= p.gain  # g = eta J^T x~
+        qp, p = self._qp, self.params
+        H, g, Jt = qp.H, qp.g, J.T
+        np.dot(Jt, J, out=H)
+        np.add(H, self._regularise, out=H)  # H = J^T J + lambda I (+ mu I)
+        np.dot(Jt, err, out=g)
+        np.multiply(g, p.gain, out=g)  # g = eta J^T x~
         if p.smoothing:  # + mu ||qdot - qdot_prev||^2
-            qp.H += self._smooth
-            qp.g -= p.smoothing * self._qdot_prev
+            g -= p.smoothing * self._qdot_prev
         for c, W, lo, hi in self._views:
             c.write(ee, W, lo, hi)
         self._joint_box(q)
         if p.max_acceleration:
             # cannot slow down in time within the bound: widen it step by step, last drop it (this step only)
             lo, hi, t = qp.box_lo, qp.box_hi, self._tmp6
+            prev = self._qdot_prev
             for k, widen in enumerate(ACCELERATION_WIDENING):
                 if k:
                     self._joint_box(q)
                 if widen is not None:  # lo = max(lo, min(prev - dv, hi)), then hi = min(hi, max(prev + dv, lo))
                     dv = widen * p.max_acceleration * p.period
-                    np.subtract(self._qdot_prev, dv, out=t)
+                    np.subtract(prev, dv, out=t)
                     np.minimum(t, hi, out=t)
                     np.maximum(lo, t, out=lo)
-                    np.add(self._qdot_prev, dv, out=t)
+                    np.add(prev, dv, out=t)
                     np.maximum(t, lo, out=t)
                     np.minimum(hi, t, out=hi)
                 res = qp.solve()
@@ -482,24 +479,23 @@ class MotionController:
         else:
             res = qp.solve()
         self.steps += 1
-        norm = math.sqrt(float(err @ err))
+        e = err.tolist()
+        norm = math.hypot(*e)
         distances = self.distances()
         if res.status != "solved":
             why = self._infeasibility() if res.status == "infeasible" else res.message
             return StepResult(np.zeros(6), res.status, norm, distances, f"{self.action}: QP {res.status} at step {self.steps}: {why}")
         self._qdot_prev[:] = res.x
-        status, message = self._stop(err, norm)
+        status, message = self._stop(e, norm)
         return StepResult(res.x, status, norm, distances, message)  # res.x is the QP's own copy
 
-    def _stop(self, err: np.ndarray, norm: float) -> tuple[str, str]:
+    def _stop(self, err: list[float], norm: float) -> tuple[str, str]:
         p = self.params
         lateral = self.spec.lateral_tolerance
         if norm <= p.error_norm and (lateral is None or math.hypot(err[0], err[1]) <= lateral):
             return "converged", f"{self.action}: converged, task error {norm:.4f} <= {p.error_norm}"
-        d = self._diff
-        np.subtract(err, self._prev, out=d)
-        change = math.sqrt(float(d @ d)) if self.steps > 1 else math.inf
-        self._prev[:] = err
+        change = math.dist(err, self._prev) if self.steps > 1 else math.inf
+        self._prev = err
         self._stable = self._stable + 1 if change < self._stability else 0
         if self._stable >= p.stability_count:
             return "stalled", (f"{self.action}: stalled at task error {norm:.4f} (> {p.error_norm}): the error changed less than "

@@ -62,10 +62,14 @@ class PlaneDistanceObjective:
         self.plane = plane
         self._n = np.asarray(plane.normal, dtype=float).copy()
         self._d = float(plane.offset)
+        self._nt = tuple(self._n.tolist())
+        self._J0 = self._J[0]
 
     def evaluate(self, ee: EndEffector) -> tuple[np.ndarray, np.ndarray]:
-        self.error[0] = float(self._n @ ee.position) - self._d - self.desired
-        np.dot(self._n, ee.jacobian[:3], out=self._J[0])
+        nx, ny, nz = self._nt
+        px, py, pz = ee.position.tolist()
+        self.error[0] = nx * px + ny * py + nz * pz - self._d - self.desired
+        np.dot(self._n, ee.jacobian[:3], out=self._J0)
         if self._rot_t is not None:
             self.error[1:] = pin.log3(ee.rotation @ self._rot_t)
             self._J[1:] = ee.jacobian[3:]

@@ -41,6 +41,10 @@ limit that violates a bound by more than ACCEPT_VIOLATION is finished by DAQP if
 (counted in ``ControlQP.fallbacks``), else reported as ``solver_error``."""
 
 
+SOLVED_NOTES = {1: "", 2: "solved inaccurately", 7: "iteration limit, feasible within tolerance"}
+"""QPResult.message of an accepted OSQP solve, by OSQP status value."""
+
+
 def _has_daqp() -> bool:
     try:
         import daqp  # noqa: F401
@@ -73,47 +77,58 @@ class ControlQP:
         self._Aall = np.zeros((n + n_rows, n))  # C order; rows [I; W]
         self._Aall[:n] = np.eye(n)
         self.W = self._Aall[n:]
-        self._l = np.zeros(n + n_rows)
-        self._u = np.zeros(n + n_rows)
+        self._lu = np.zeros((2, n + n_rows))  # [l; u]: both bounds in one array, so a step scales them in one call
+        self._l, self._u = self._lu[0], self._lu[1]
         self.box_lo, self.box_hi = self._l[:n], self._u[:n]
         self.lower, self.upper = self._l[n:], self._u[n:]
+        self._row_bounds = self._lu[:, n:]
+        self._finite = np.zeros((2, n_rows), dtype=bool)
+        self._abs = np.zeros((2, n_rows))
         self.relaxed_rows = 0
         self._norms = np.zeros(n_rows)
         self._norms_col = self._norms[:, None]
+        self._squares = np.zeros((n_rows, n))
+        self._ones = np.ones(n)
         cols = np.concatenate([np.full(j + 1, j) for j in range(n)])
         rows = np.concatenate([np.arange(j + 1) for j in range(n)])
         self._triu = (rows, cols)  # CSC order of the upper triangle of H
         self._triu_flat = rows * n + cols  # the same, as indices into H.ravel()
         self._Px = np.zeros(len(rows))
         self._Ax = np.zeros(n * (n + n_rows))
+        self._Ax_columns = self._Ax.reshape(n, n + n_rows)  # CSC values: the dense columns one after the other
+        self._A_columns = self._Aall.T
         self._osqp = None
-        self._x = np.zeros(n)
         self.fallbacks = 0  # OSQP solves finished by DAQP
 
     # ---- assembly ------------------------------------------------------------------------------
     def _sanitise(self) -> None:
-        lo, hi = self._l, self._u
-        np.maximum(hi[: self.n], lo[: self.n], out=hi[: self.n])  # box: velocity limits win over a joint limit
-        if self.m:
-            norms = self._norms
-            np.einsum("ij,ij->i", self.W, self.W, out=norms)
-            zero = norms < ZERO_ROW
-            if zero.any():
-                self.relaxed_rows = int(np.count_nonzero(zero & ((self.lower > 0) | (self.upper < 0))))
-                self.lower[zero] = np.minimum(self.lower[zero], 0.0)
-                self.upper[zero] = np.maximum(self.upper[zero], 0.0)
-                norms[zero] = 1.0
-            else:
-                self.relaxed_rows = 0
-            # unit rows: the same constraints, and the solver's tolerance means one velocity along every
-            # row's normal (a squared-distance or cone row would otherwise count in its own units)
-            np.sqrt(norms, out=norms)
-            self.W /= self._norms_col
-            np.divide(self.lower, norms, out=self.lower, where=self.lower > -BIG)
-            np.divide(self.upper, norms, out=self.upper, where=self.upper < BIG)
+        """Box and rows as the solvers take them (a handful of numpy calls: this runs every control period)."""
+        lo, hi = self.box_lo, self.box_hi
+        np.maximum(hi, lo, out=hi)  # box: velocity limits win over a joint limit
         # only the box can hold bounds beyond +-BIG (a joint limit of +-INF scaled by its gain); rows use INF
-        np.maximum(lo[: self.n], -BIG, out=lo[: self.n])
-        np.minimum(hi[: self.n], BIG, out=hi[: self.n])
+        np.maximum(lo, -BIG, out=lo)
+        np.minimum(hi, BIG, out=hi)
+        if not self.m:
+            return
+        norms = self._norms
+        np.multiply(self.W, self.W, out=self._squares)
+        np.dot(self._squares, self._ones, out=norms)  # squared row norms
+        if min(norms.tolist()) < ZERO_ROW:
+            zero = norms < ZERO_ROW
+            self.relaxed_rows = int(np.count_nonzero(zero & ((self.lower > 0) | (self.upper < 0))))
+            self.lower[zero] = np.minimum(self.lower[zero], 0.0)
+            self.upper[zero] = np.maximum(self.upper[zero], 0.0)
+            norms[zero] = 1.0
+        else:
+            self.relaxed_rows = 0
+        # unit rows: the same constraints, and the solver's tolerance means one velocity along every
+        # row's normal (a squared-distance or cone row would otherwise count in its own units)
+        np.sqrt(norms, out=norms)
+        np.divide(self.W, self._norms_col, out=self.W)
+        bounds = self._row_bounds  # lower and upper rows at once; an infinite bound stays infinite
+        np.absolute(bounds, out=self._abs)
+        np.less(self._abs, BIG, out=self._finite)
+        np.divide(bounds, norms, out=bounds, where=self._finite)
 
     def solve(self) -> QPResult:
         self._sanitise()
@@ -146,19 +161,18 @@ class ControlQP:
         else:
             Px, Ax = self._Px, self._Ax
             np.take(self.H, self._triu_flat, out=Px)
-            Ax.reshape(self.n, -1)[:] = self._Aall.T  # CSC values: the dense columns one after the other
-            if self._core is not None:
-                self._core.update_data_vec(q=self.g, l=self._l, u=self._u)
-                self._core.update_data_mat(P_x=Px, P_i=None, A_x=Ax, A_i=None)
+            self._Ax_columns[:] = self._A_columns
+            core = self._core
+            if core is not None:
+                core.update_data_vec(self.g, self._l, self._u)  # q, l, u
+                core.update_data_mat(Px, None, Ax, None)  # P_x, P_i, A_x, A_i: values only, same pattern
             else:
                 self._osqp.update(Px=Px, q=self.g, Ax=Ax, l=self._l, u=self._u)
         info, x, y = self._run_osqp()
         self._polish_next(y)
-        status = int(info.status_val)
-        if status in (1, 2) or (status == 7 and self.violation(x) <= ACCEPT_VIOLATION):
-            self._x[:] = x
-            note = {1: "", 2: "solved inaccurately", 7: "iteration limit, feasible within tolerance"}[status]
-            return QPResult(self._x.copy(), "solved", note, int(info.iter))
+        status = info.status_val
+        if status == 1 or status == 2 or (status == 7 and self.violation(x) <= ACCEPT_VIOLATION):
+            return QPResult(x, "solved", SOLVED_NOTES[status], info.iter)  # x: the wrapper's own copy
         if status in (3, 4):
             return QPResult(np.zeros(self.n), "infeasible", f"OSQP: {info.status}", int(info.iter))
         if status == 7 and _has_daqp():  # rare ADMM stall on a degenerate vertex: finish with the active-set solver
@@ -186,7 +200,7 @@ class ControlQP:
         solve does nothing anyway. The few lines left (OSQP guesses the active set on its scaled
         data) are dropped by :mod:`core.solver_output` in the CLIs and the studio. Consecutive control steps share their active set almost always.
         """
-        active = y is not None and float(np.abs(y).max(initial=0.0)) > 1e-9
+        active = y is not None and float(np.dot(y, y)) > 1e-18  # a nonzero dual: ||y|| > 1e-9
         if active != self._polishing:
             self._polishing = active
             self._osqp.update_settings(polishing=active)
@@ -203,7 +217,6 @@ class ControlQP:
         sense = np.where(self._l == self._u, 5, 0).astype(np.int32)
         x, _, flag, info = daqp.solve(self.H, self.g, self.W, self._u, self._l, sense)
         if flag >= 1:
-            self._x[:] = x
             return QPResult(np.asarray(x), "solved", "", int(info.get("iterations", 0)))
         kind = "infeasible" if flag == -1 else "solver_error"
         return QPResult(np.zeros(self.n), kind, f"DAQP exit flag {flag}", int(info.get("iterations", 0)))

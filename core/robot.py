@@ -18,6 +18,7 @@ equals -z of the world; the thesis's "end-effector z-axis" (Table 6.2, line-cone
 from __future__ import annotations
 
 import importlib.metadata
+import math
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -50,12 +51,14 @@ def find_urdf() -> Path:
     raise RobotModelError(f"example-robot-data is installed but has no {URDF_RELATIVE}; reinstall it")
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class EndEffector:
     """End-effector pose and geometric Jacobian in the world frame.
 
     ``jacobian`` is 6x6, rows [linear velocity of ``position``; angular velocity], so that
-    ``[v; w] = jacobian @ qdot``. Each :meth:`Jaco.forward` call returns new arrays.
+    ``[v; w] = jacobian @ qdot``. Each :meth:`Jaco.forward` call returns a new Jacobian; ``position``
+    and ``rotation`` are views of the robot's kinematics data that the next call overwrites (copy
+    them to keep them). A plain slotted record, not frozen: it is built every control period.
     """
 
     position: np.ndarray
@@ -144,6 +147,14 @@ class Jaco:
         self._cont_j = np.flatnonzero(self.continuous)  # integer indices: cheaper than boolean masks per step
         self._rev_j = np.flatnonzero(~self.continuous)
         self._q9 = pin.neutral(model)
+        # q9 from the angles in plain floats (a handful of joints, every step): the value at each q9 entry is
+        # entry _q9_source[k] of angles + cos(continuous angles) + sin(continuous angles)
+        source = np.zeros(model.nq, dtype=int)
+        source[self._rev_i] = self._rev_j
+        source[self._cont_c] = 6 + np.arange(len(self._cont_j))
+        source[self._cont_s] = 6 + len(self._cont_j) + np.arange(len(self._cont_j))
+        self._q9_source = source.tolist()
+        self._cont_list = self._cont_j.tolist()
         self._link_ids = {
             f.name: i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY
         }
@@ -158,12 +169,11 @@ class Jaco:
     # ---- configurations ------------------------------------------------------------------------
     def configuration(self, q: np.ndarray) -> np.ndarray:
         """Pinocchio configuration (nq = 9) of the 6 joint angles ``q`` (a reused buffer)."""
-        q = np.asarray(q, dtype=float)
+        a = np.asarray(q, dtype=float).tolist()
+        cont = [a[j] for j in self._cont_list]
+        values = a + [math.cos(x) for x in cont] + [math.sin(x) for x in cont]
         q9 = self._q9
-        qc = q.take(self._cont_j)
-        q9[self._cont_c] = np.cos(qc)
-        q9[self._cont_s] = np.sin(qc)
-        q9[self._rev_i] = q.take(self._rev_j)
+        q9[:] = [values[k] for k in self._q9_source]
         return q9
 
     def angles(self, q9: np.ndarray) -> np.ndarray:
