@@ -163,11 +163,11 @@ class ObjectCylinders:
         )
 
     def write(self, ee, A, lower, upper):
-        self._write_at(ee.position, ee.jacobian[:3], A, lower, upper)
+        self._write_at(ee.position.tolist(), ee.jacobian[:3], A, lower, upper)
 
-    def _write_at(self, point: np.ndarray, Jp: np.ndarray, A, lower, upper) -> None:
-        """The rows for the guarded point ``point`` with position Jacobian ``Jp`` (3 x 6)."""
-        px, py, pz = point.tolist()
+    def _write_at(self, point, Jp: np.ndarray, A, lower, upper) -> None:
+        """The rows for the guarded point ``point`` (three floats) with position Jacobian ``Jp`` (3 x 6)."""
+        px, py, pz = point
         g = self._g
         s, values = self.slope, self.values
         for i, (bx, by, cut, R) in enumerate(self._geom):  # k is small: scalar arithmetic beats numpy here
@@ -190,13 +190,6 @@ class ObjectCylinders:
                 upper[i] = self.eta_plane * vertical
                 values[i] = vertical
         lower[:] = -INF
-
-
-def _skew(v: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """[v]x, the matrix of v x (.)."""
-    out[0, 1], out[0, 2], out[1, 2] = -v[2], v[1], -v[0]
-    out[1, 0], out[2, 0], out[2, 1] = v[2], -v[1], v[0]
-    return out
 
 
 class HeldObjectGuard(ObjectCylinders):
@@ -226,24 +219,28 @@ class HeldObjectGuard(ObjectCylinders):
         super().__init__(names, bases, radius, cut_height, eta_line, eta_plane, name=name, slope=slope)
         self.labels = tuple(f"guard:{n}" for n in names)
         self.offset = np.asarray(offset, dtype=float).reshape(3).copy()
+        self._o = tuple(self.offset.tolist())
         self._Jc = np.zeros((3, 6))
-        self._S = np.zeros((3, 3))
-        self._c = np.zeros(3)
+        self._M = np.hstack([np.eye(3), np.zeros((3, 3))])  # [I, -[R o]x]: J_c = M J
 
     def set_offset(self, offset) -> None:
         """The held object's centre in the end-effector frame."""
         self.offset[:] = offset
+        self._o = tuple(self.offset.tolist())
 
     def centre(self, ee) -> np.ndarray:
         """The guarded point c = p + R o."""
         return ee.position + ee.rotation @ self.offset
 
     def write(self, ee, A, lower, upper):
-        Ro = ee.rotation @ self.offset
-        np.add(ee.position, Ro, out=self._c)
-        np.dot(_skew(Ro, self._S), ee.jacobian[3:], out=self._Jc)
-        np.subtract(ee.jacobian[:3], self._Jc, out=self._Jc)  # J_c = J_p - [R o]x J_w
-        self._write_at(self._c, self._Jc, A, lower, upper)
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = ee.rotation.tolist()  # plain floats: every step
+        ox, oy, oz = self._o
+        vx, vy, vz = r00 * ox + r01 * oy + r02 * oz, r10 * ox + r11 * oy + r12 * oz, r20 * ox + r21 * oy + r22 * oz  # R o
+        M = self._M  # the right half is -[R o]x
+        M[0, 4], M[0, 5], M[1, 3], M[1, 5], M[2, 3], M[2, 4] = vz, -vy, -vz, vx, vy, -vx
+        np.dot(M, ee.jacobian, out=self._Jc)  # J_c = J_p - [R o]x J_w
+        px, py, pz = ee.position.tolist()
+        self._write_at((px + vx, py + vy, pz + vz), self._Jc, A, lower, upper)
 
     def fit_start(self, ee, clearance: float = 2e-3) -> list[str]:
         """Shrink the guards the start lies in (or within ``clearance`` of) to ``clearance`` outside

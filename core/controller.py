@@ -184,6 +184,7 @@ class MotionController:
         self._region_c = next((c for c in self.constraints if c.name in ("W(pi_4..7)", "W(l_cone^point)")), None)
         self._free_c = next((c for c in self.constraints if c.name == FREE_SPACE), None)
         self._guard = next((c for c in self.constraints if isinstance(c, HeldObjectGuard)), None)
+        self._cylinder_bases = self._guard_bases = None  # the bases last handed to them (set again when they move)
         self._key = self._world_key(world)
         self._prev = [0.0] * self.objective.size  # task error at the last step (plain floats: a few, every step)
         self._regularise = (self.params.damping + self.params.smoothing) * np.eye(6)
@@ -293,16 +294,19 @@ class MotionController:
         guard.fit_start(ee)
         return [guard]
 
-    def _held_offset(self, ee, world: WorldState) -> np.ndarray:
+    def _held_offset(self, ee, world: WorldState) -> list[float]:
         """The held object's centre in the end-effector frame, as measured now (it turns with the hand);
         the nominal grasp (``grasp_height - l/2`` below the end-effector) when the object is not tracked
         within one side of that."""
         l = world.object_size
-        nominal = ee.position - [0.0, 0.0, self.scene.robot.grasp_height - l / 2.0]
-        c = world.objects[world.held][:3, 3] if world.held in world.objects else nominal
-        if float(np.linalg.norm(c - nominal)) > l:
-            c = nominal
-        return ee.rotation.T @ (c - ee.position)
+        drop = self.scene.robot.grasp_height - l / 2.0  # nominal centre: p - (0, 0, drop)
+        T = world.objects.get(world.held)
+        # plain floats: this runs every step of a held transfer
+        dx, dy, dz = (0.0, 0.0, -drop) if T is None else (T[:3, 3] - ee.position).tolist()
+        if math.hypot(dx, dy, dz + drop) > l:
+            dx, dy, dz = 0.0, 0.0, -drop
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = ee.rotation.tolist()
+        return [r00 * dx + r10 * dy + r20 * dz, r01 * dx + r11 * dy + r21 * dz, r02 * dx + r12 * dy + r22 * dz]
 
     def _landing(self, location: str, ee, world: WorldState) -> FreeSpot | None:
         """The free disk of ``location``'s relaxed target the held object lands in (core.packing): in a
@@ -366,12 +370,12 @@ class MotionController:
         offset[2] = 0.0
         return offset if float(np.linalg.norm(offset)) < world.object_size else np.zeros(3)
 
-    def _bases(self, world: WorldState) -> list[tuple[float, float, float]]:
-        """Base centres of the objects with a cylinder: centre minus half a side along each one's z axis
-        (plain floats: a handful of objects, every step)."""
+    def _bases(self, world: WorldState, names=None) -> list[tuple[float, float, float]]:
+        """Base centres of ``names`` (default: the objects with a cylinder): centre minus half a side along
+        each one's z axis (plain floats: a handful of objects, every step)."""
         h = world.object_size / 2.0
         out = []
-        for name in self._cyl_names:
+        for name in self._cyl_names if names is None else names:
             r0, r1, r2 = world.objects[name][:3].tolist()
             out.append((r0[3] - r0[2] * h, r1[3] - r1[2] * h, r2[3] - r2[2] * h))
         return out
@@ -403,9 +407,15 @@ class MotionController:
     def _refresh(self, world: WorldState, ee) -> None:
         """Follow moving objects and regions: targets and constraint geometry from the current world."""
         if self._cylinders is not None:
-            self._cylinders.set_bases(self._bases(world))
+            bases = self._bases(world)
+            if bases != self._cylinder_bases:  # the objects moved (every step in MuJoCo, not at all in a still world)
+                self._cylinders.set_bases(bases)
+                self._cylinder_bases = bases
         if self._guard is not None:
-            self._guard.set_bases(np.array([world.object_base(n) for n in self._guard.objects]))
+            bases = self._bases(world, self._guard.objects)
+            if bases != self._guard_bases:
+                self._guard.set_bases(bases)
+                self._guard_bases = bases
             self._guard.set_offset(self._held_offset(ee, world))
         key = self._world_key(world)
         if key == self._key:
