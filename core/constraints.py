@@ -129,7 +129,7 @@ class ObjectCylinders:
         self.eta_line = float(eta_line)
         self.eta_plane = float(eta_plane)
         self.values = np.zeros(self.n_rows)
-        self._g = np.zeros(3)
+        self._G = np.zeros((self.n_rows, 3))
         self.on_line = np.zeros(self.n_rows, dtype=bool)  # which row each object used at the last write
         self.set_bases(bases)
 
@@ -168,27 +168,28 @@ class ObjectCylinders:
     def _write_at(self, point, Jp: np.ndarray, A, lower, upper) -> None:
         """The rows for the guarded point ``point`` (three floats) with position Jacobian ``Jp`` (3 x 6)."""
         px, py, pz = point
-        g = self._g
         s, values = self.slope, self.values
+        grads = []  # each row's gradient over p: one product with J_p for all rows
         for i, (bx, by, cut, R) in enumerate(self._geom):  # k is small: scalar arithmetic beats numpy here
             rx, ry = px - bx, py - by  # offset from the vertical centre line
             D = rx * rx + ry * ry
             d = math.sqrt(D)
             radial = d - R
             vertical = pz - cut + s * radial if s else pz - cut
-            row = A[i]
             self.on_line[i] = radial >= vertical
             if radial >= vertical:  # cylinder row: -J_{p,l} qdot <= eta_l (D - R^2), J_{p,l} = 2 r^T J_p
-                g[0], g[1], g[2] = -2.0 * rx, -2.0 * ry, 0.0
-                np.dot(g, Jp, out=row)
+                grads.append((-2.0 * rx, -2.0 * ry, 0.0))
                 upper[i] = self.eta_line * (D - R * R)
                 values[i] = radial
             else:  # cut-plane (or roof) row: -grad(vertical)^T J_p qdot <= eta_pi vertical
                 k = s / d if (s and d > 1e-12) else 0.0
-                g[0], g[1], g[2] = -k * rx, -k * ry, -1.0
-                np.dot(g, Jp, out=row)
+                grads.append((-k * rx, -k * ry, -1.0))
                 upper[i] = self.eta_plane * vertical
                 values[i] = vertical
+        if grads:
+            G = self._G
+            G[:] = grads
+            np.dot(G, Jp, out=A)
         lower[:] = -INF
 
 
@@ -464,15 +465,20 @@ class JointPositionLimits:
         self.lower = np.where(finite, mid - half, -INF)
         self.upper = np.where(finite, mid + half, INF)
         self.rate = gain / period
+        # k (q' - q) / T = k q' / T - (k / T) q; an unlimited joint gets rate 0 and keeps its bound of INF
+        self._rates = np.where(finite, self.rate, 0.0)
+        self._rate_lower = np.where(finite, self.rate * self.lower, -INF)
+        self._rate_upper = np.where(finite, self.rate * self.upper, INF)
         self._tmp = np.zeros(len(lower))
+        self._scaled = np.zeros(len(lower))
 
     def bounds(self, q, lower, upper):
-        np.subtract(self.lower, q, out=self._tmp)
-        self._tmp *= self.rate
-        np.maximum(lower, self._tmp, out=lower)
-        np.subtract(self.upper, q, out=self._tmp)
-        self._tmp *= self.rate
-        np.minimum(upper, self._tmp, out=upper)
+        t, rq = self._tmp, self._scaled
+        np.multiply(q, self._rates, out=rq)
+        np.subtract(self._rate_lower, rq, out=t)
+        np.maximum(lower, t, out=lower)
+        np.subtract(self._rate_upper, rq, out=t)
+        np.minimum(upper, t, out=upper)
 
 
 class JointVelocityLimits:
@@ -481,7 +487,8 @@ class JointVelocityLimits:
     def __init__(self, limit: np.ndarray, name: str = "W(qdot)"):
         self.name = name
         self.limit = np.asarray(limit, dtype=float).copy()
+        self._minus = -self.limit
 
     def bounds(self, q, lower, upper):
-        np.maximum(lower, -self.limit, out=lower)
+        np.maximum(lower, self._minus, out=lower)
         np.minimum(upper, self.limit, out=upper)

@@ -178,7 +178,13 @@ class MotionController:
         self._views = [(c, qp.W[s], qp.lower[s], qp.upper[s]) for c, s in self._slices]
         self._stability = self.params.stability(spec.objective)
         self._labels = [label for c in self.constraints for label in c.labels]
-        self._values = [c.values for c in self.constraints]  # arrays the constraints update in place
+        # the constraints update their values in place: make them views of one array, read in one call per step
+        self._distance_values = np.concatenate([c.values for c in self.constraints]) if self.constraints else np.zeros(0)
+        i = 0
+        for c in self.constraints:
+            k = len(c.values)
+            c.values = self._distance_values[i : i + k]
+            i += k
         self._cylinders = next((c for c in self.constraints if isinstance(c, ObjectCylinders)), None)
         self._line = next((c for c in self.constraints if isinstance(c, CentreLine)), None)
         self._region_c = next((c for c in self.constraints if c.name in ("W(pi_4..7)", "W(l_cone^point)")), None)
@@ -519,7 +525,7 @@ class MotionController:
         """Signed distances guarded by the active constraints at the last step (positive = safe)."""
         if not self.constraints:
             return {}
-        return dict(zip(self._labels, np.concatenate(self._values).tolist()))
+        return dict(zip(self._labels, self._distance_values.tolist()))
 
     def _placing(self) -> str:
         """For a relaxed hold into a region that holds objects: which ones (the free space may not take it)."""

@@ -26,7 +26,7 @@ ZERO_ROW = 1e-12  # squared row norm below which a row is treated as zero
 ACCEPT_VIOLATION = 1e-3  # an OSQP iterate at the iteration limit is used if no bound is violated by more
 OSQP_SETTINGS = dict(
     verbose=False, eps_abs=1e-3, eps_rel=1e-3, polishing=True, warm_starting=True, max_iter=4000,
-    adaptive_rho=False, check_termination=5,
+    adaptive_rho=False, check_termination=5, scaling=1,
 )
 """Tolerances 1e-3 plus polishing: the polished solution is exact where the active set is clear
 (within 1e-12 of DAQP's on recorded relaxed holds), and the ADMM iterate otherwise violates a row by
@@ -38,7 +38,10 @@ recorded closed-loop runs where adaptive rho sometimes hit the iteration limit (
 cost is flat, lambda = 0.001, and its optimum often sits on a vertex of several constraints). The
 iteration limit keeps a solve within the 5 ms period (~1-2 us per iteration). An iterate at the
 limit that violates a bound by more than ACCEPT_VIOLATION is finished by DAQP if it is installed
-(counted in ``ControlQP.fallbacks``), else reported as ``solver_error``."""
+(counted in ``ControlQP.fallbacks``), else reported as ``solver_error``. One Ruiz scaling pass
+(OSQP's default is 10, redone on every matrix update): the rows are unit rows already, and on
+recorded relaxed holds one pass took the same or fewer iterations (median 35 against 40) with the
+same polished solutions, and halved the matrix update (6.5 -> 2.9 us)."""
 
 
 SOLVED_NOTES = {1: "", 2: "solved inaccurately", 7: "iteration limit, feasible within tolerance"}
