@@ -88,7 +88,7 @@ class PlaneKeepOut:
 
     def write(self, ee, A, lower, upper):
         np.dot(self.normals, ee.position, out=self.values)
-        self.values -= self.offsets  # d~ = d - d_safe
+        np.subtract(self.values, self.offsets, out=self.values)  # d~ = d - d_safe
         np.dot(self._minus_normals, ee.jacobian[:3], out=A)
         np.multiply(self.values, self.eta, out=upper)
         lower[:] = -INF

@@ -191,6 +191,8 @@ class MotionController:
         self._free_c = next((c for c in self.constraints if c.name == FREE_SPACE), None)
         self._guard = next((c for c in self.constraints if isinstance(c, HeldObjectGuard)), None)
         self._cylinder_bases = self._guard_bases = None  # the bases last handed to them (set again when they move)
+        self._guard_on_cylinders = (self._guard is not None and self._cylinders is not None
+                                    and tuple(self._guard.objects) == tuple(self._cyl_names) and self._cylinders is not self._guard)
         self._key = self._world_key(world)
         self._prev = [0.0] * self.objective.size  # task error at the last step (plain floats: a few, every step)
         self._regularise = (self.params.damping + self.params.smoothing) * np.eye(6)
@@ -418,7 +420,7 @@ class MotionController:
                 self._cylinders.set_bases(bases)
                 self._cylinder_bases = bases
         if self._guard is not None:
-            bases = self._bases(world, self._guard.objects)
+            bases = self._cylinder_bases if self._guard_on_cylinders else self._bases(world, self._guard.objects)
             if bases != self._guard_bases:
                 self._guard.set_bases(bases)
                 self._guard_bases = bases
@@ -478,9 +480,7 @@ class MotionController:
             # cannot slow down in time within the bound: widen it step by step, last drop it (this step only)
             lo, hi, t = qp.box_lo, qp.box_hi, self._tmp6
             prev = self._qdot_prev
-            for k, widen in enumerate(ACCELERATION_WIDENING):
-                if k:
-                    self._joint_box(q)
+            for widen in ACCELERATION_WIDENING:
                 if widen is not None:  # lo = max(lo, min(prev - dv, hi)), then hi = min(hi, max(prev + dv, lo))
                     dv = widen * p.max_acceleration * p.period
                     np.subtract(prev, dv, out=t)
@@ -492,6 +492,7 @@ class MotionController:
                 res = qp.solve()
                 if res.status == "solved":
                     break
+                self._joint_box(q)  # the box again for the next, wider try
         else:
             res = qp.solve()
         self.steps += 1
