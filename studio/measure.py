@@ -130,6 +130,7 @@ def measure(url: str, repeats: int, shots: Path | None, width: int, height: int,
                 box.press("Enter")
             page.get_by_role("button", name="Apply location", exact=True).click()
             page.locator("[data-studio=reach] [data-out-of-reach]").wait_for(timeout=20_000)
+            page.mouse.move(700, 120)  # no hint tooltip over the fields
             time.sleep(1.5)
             page.screenshot(path=str(shots / "studio-editor.png"))
         browser.close()
