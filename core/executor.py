@@ -57,6 +57,7 @@ FAILURE_REASONS = {
     "violated": "the task can no longer be satisfied",
     "replan_limit": "too many replans",
     "no_plan": "no plan from the observed state",
+    "knocked_over": "an object the task needs lies tipped over",
 }
 
 UPRIGHT_TOLERANCE = math.radians(10.0)

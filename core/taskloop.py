@@ -38,7 +38,7 @@ from typing import Sequence
 import numpy as np
 
 from core.abstraction import LOOSE, is_loose_location
-from core.executor import ExecutionConfig, ExecutionResult, Executor, StepReport, region_of
+from core.executor import UPRIGHT_TOLERANCE, ExecutionConfig, ExecutionResult, Executor, StepReport, region_of
 from core.ltl import Automaton
 from core.planner import PlanResult, plan_task
 from core.scene import INTER, Scene
@@ -432,6 +432,11 @@ class TaskLoop(Executor):
             reason = "violated" if result.status == "no_plan" else "no_plan"
             return self._stop(reason, f"{cause}: no plan from the observed state: {result.reason}")
         plan = result.plan
+        tipped = [t.object for t in plan.transfers if t.src != "hand" and self._tilt(t.object) > math.degrees(UPRIGHT_TOLERANCE)]
+        if tipped:
+            o = tipped[0]
+            return self._stop("knocked_over", f"{cause}: the {o} lies tipped over ({self._tilt(o):.0f}° from upright) and cannot "
+                              f"be grasped from above, but the task needs it moved ({len(plan.transfers)} transfers planned)")
         self.replans.append({
             "time": self.world.time,
             "cause": cause,

@@ -150,3 +150,15 @@ def test_replans_are_bounded(scene):
     res = loop.run()
     assert not res.executed and res.failure.reason == "replan_limit"
     assert "salad was moved" in res.failure.message and res.sim_seconds < 2.0
+
+
+def test_an_object_knocked_over_that_the_task_needs_stops_the_run_with_the_reason(scene):
+    planning = plan_task(scene, "F(salad.pers)")
+    loop = TaskLoop(scene, planning)
+    while loop.world.time < 0.5:
+        loop.step()
+    s = math.sqrt(0.5)  # 90° about x: the salad lies on its side, between regions
+    loop.world.move_object("salad", [0.36, 0.02, scene.table_top + scene.object_size / 2 + 1e-3], [s, s, 0.0, 0.0])
+    res = loop.run()
+    assert not res.executed and res.failure.reason == "knocked_over", res.failure
+    assert "the salad lies tipped over" in res.failure.message and res.sim_seconds < 3.0

@@ -14,17 +14,18 @@ from oracles import is_good_prefix
 
 pytestmark = pytest.mark.sim
 
-CASES = [("Fruit, then cup", "square")]
-"""At the thesis's relax level (place). Known to fail, named in the issue notes: every preset at level
-all (the hold towards the box stalls on its point-cone), and at place the box presets (the fingers
-opening over the box knock the object placed before) and the circular bowl (region_full)."""
+CASES = [("Fruit, then cup", "square"), ("Pens away", "circle"), ("Fruit, then cup", "circle")]
+"""At the default relax level. Known to fail, named in the issue notes: "Pens away" with square regions
+(the hold towards the box stalls on its point-cone), "Box of three" with circular ones (an object in
+the box is knocked over and cannot be picked again) and with square ones (it finishes, but a
+constraint reaches -1.4 mm and the approach cone -1.08 mrad)."""
 
 
 @pytest.mark.parametrize("title, shape", CASES)
 def test_tidy_presets_run_to_the_end(title, shape):
     scene = load_scene("tidy", regions=shape)
     task = scene.task(title)
-    planning, res = run(scene, task.formula, relax="place")
+    planning, res = run(scene, task.formula)
     assert res is not None and res.executed, res.failure if res is not None else planning.reason
     label = {loc.name: loc.label for loc in scene.locations}
     word = [{f"{o}.{label[loc]}" for o, loc in seen["placement"].items() if loc is not None} for seen in res.observed]
