@@ -316,3 +316,19 @@ def test_disturbances_are_drawn_per_run_at_free_locations():
         assert [d.time for d in setup.disturbances] == sorted(d.time for d in setup.disturbances)
         counts.append(len(setup.disturbances))
     assert 1.0 < np.mean(counts) < 3.0
+
+
+def test_success_plots_take_groups_that_all_succeeded():
+    """A group at 100% (the interval's end rounds just below the rate) is drawn, not refused."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from core.campaign.plots import _bars
+    from core.campaign.summary import wilson
+
+    groups = {n: {"rate": 1.0, "ci95": wilson(n, n), "successes": n, "runs": n} for n in (86, 144, 155)}
+    fig, ax = plt.subplots()
+    _bars(ax, groups, "all succeeded", "runs")
+    plt.close(fig)

@@ -23,7 +23,9 @@ def _bars(ax, groups: dict, title: str, xlabel: str) -> None:
     hi = np.array([100 * g["ci95"][1] for g in groups.values()])
     x = np.arange(len(keys))
     ax.bar(x, rates, color="#4c8bd6")
-    ax.errorbar(x, rates, yerr=[rates - lo, hi - rates], fmt="none", ecolor="black", capsize=4)
+    # clipped: at 100% (or 0%) the interval's end can round to just inside the rate
+    ax.errorbar(x, rates, yerr=[np.clip(rates - lo, 0.0, None), np.clip(hi - rates, 0.0, None)], fmt="none",
+                ecolor="black", capsize=4)
     for xi, g in zip(x, groups.values()):
         ax.text(xi, 2, f"{g['successes']}/{g['runs']}", ha="center", va="bottom", fontsize=8, color="white")
     ax.set_xticks(x, [str(k) for k in keys])
