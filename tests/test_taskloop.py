@@ -69,6 +69,13 @@ def check_physics_and_word(scene, formula, loop, result):
     assert _letters(scene, props) & aps == frozenset(word[-1])
 
 
+def assert_stopped_before_any_grasp(res):
+    """Prompt, by what the robot did, not by a clock: the change came during the first approach, and
+    the run stopped there, in its first actions, without closing the fingers on anything."""
+    assert not any(e["kind"] == "grasp" for e in res.trace.events), "the robot went on and grasped"
+    assert res.failure.action_index <= 1, res.failure
+
+
 @pytest.fixture(scope="module")
 def circle():
     return load_scene("assistive", regions="circle")
@@ -121,7 +128,7 @@ def test_a_disturbance_that_violates_the_task_stops_promptly(scene):
     assert not res.executed and res.failure.reason == "violated"
     assert "the meat was moved from prep to heat by hand" in res.failure.message
     assert "required" in res.failure.message
-    assert res.sim_seconds < 2.0, "the loop must stop as soon as the change is observed"
+    assert_stopped_before_any_grasp(res)
     assert not is_extendable(formula, [set(x) for x in loop.word])
 
 
@@ -149,7 +156,8 @@ def test_replans_are_bounded(scene):
     loop = TaskLoop(scene, planning, [Disturbance.parse("0.5:salad:pers2", scene)], loop=LoopConfig(replan_limit=0))
     res = loop.run()
     assert not res.executed and res.failure.reason == "replan_limit"
-    assert "salad was moved" in res.failure.message and res.sim_seconds < 2.0
+    assert "salad was moved" in res.failure.message
+    assert_stopped_before_any_grasp(res)
 
 
 def test_an_object_knocked_over_that_the_task_needs_stops_the_run_with_the_reason(scene):
@@ -161,4 +169,5 @@ def test_an_object_knocked_over_that_the_task_needs_stops_the_run_with_the_reaso
     loop.world.move_object("salad", [0.36, 0.02, scene.table_top + scene.object_size / 2 + 1e-3], [s, s, 0.0, 0.0])
     res = loop.run()
     assert not res.executed and res.failure.reason == "knocked_over", res.failure
-    assert "the salad lies tipped over" in res.failure.message and res.sim_seconds < 3.0
+    assert "the salad lies tipped over" in res.failure.message
+    assert_stopped_before_any_grasp(res)
