@@ -161,6 +161,11 @@ def cone_angle(rotation: np.ndarray) -> float:
     return math.acos(max(-1.0, min(1.0, c)))
 
 
+def tilt(rotation: np.ndarray) -> float:
+    """Angle (rad) between a cuboid's up axis and the vertical."""
+    return math.acos(max(-1.0, min(1.0, float(rotation[2, 2]))))
+
+
 def region_of(scene: Scene, world: SimWorld, name: str) -> str | None:
     """The location whose region holds cuboid ``name`` resting upright on the table, or None.
 
@@ -172,7 +177,7 @@ def region_of(scene: Scene, world: SimWorld, name: str) -> str | None:
     pos, _ = world.object_pose(name)
     R = world.object_rotation(name)
     half = scene.object_size / 2.0
-    if math.acos(max(-1.0, min(1.0, float(R[2, 2])))) > UPRIGHT_TOLERANCE:
+    if tilt(R) > UPRIGHT_TOLERANCE:
         return None
     base = pos - R[:, 2] * half
     if abs(base[2] - scene.table_top) > RESTING_TOLERANCE:

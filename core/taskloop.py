@@ -38,7 +38,8 @@ from typing import Sequence
 import numpy as np
 
 from core.abstraction import LOOSE, is_loose_location
-from core.executor import UPRIGHT_TOLERANCE, ExecutionConfig, ExecutionResult, Executor, StepReport, region_of
+from core.executor import (UPRIGHT_TOLERANCE, ExecutionConfig, ExecutionResult, Executor, Failure, StepReport,
+                           region_of, tilt)
 from core.ltl import Automaton
 from core.planner import PlanResult, plan_task
 from core.scene import INTER, Scene
@@ -257,8 +258,7 @@ class TaskLoop(Executor):
         return res
 
     def _tilt(self, name: str) -> float:
-        R = self.world.object_rotation(name)
-        return math.degrees(math.acos(max(-1.0, min(1.0, float(R[2, 2])))))
+        return math.degrees(tilt(self.world.object_rotation(name)))
 
     # ---- stepping --------------------------------------------------------------------------------
     def step(self) -> StepReport:
@@ -303,15 +303,12 @@ class TaskLoop(Executor):
             self._verify_since = self.world.time
         self._sample({})
         self.world.control_step(np.zeros(6))
-        if self.observer.settled and self.observer.stable == self._expected():
-            if self.automaton_done():
-                self.outcome = "done"
-                return StepReport("done", "the task is done", None)
-        if self.world.time - self._verify_since > self.loop.verify_seconds:
-            if self.automaton_done():
-                self.outcome = "done"
-                return StepReport("done", "the task is done", None)
-            # the plan ended but the automaton is not in a goal state: the observation decides
+        as_planned = self.observer.settled and self.observer.stable == self._expected()
+        waited = self.world.time - self._verify_since > self.loop.verify_seconds
+        if (as_planned or waited) and self.automaton_done():
+            self.outcome = "done"
+            return StepReport("done", "the task is done", None)
+        if waited:  # the plan ended but the automaton is not in a goal state: the observation decides
             return self._deviation(force=True) or StepReport("running", "", None)
         return StepReport("running", "", None)
 
@@ -323,10 +320,10 @@ class TaskLoop(Executor):
         return self._letter_of({o: (None if loc == INTER else loc) for o, loc in placement.items()})
 
     def _letter_of(self, placement: dict[str, str | None]) -> frozenset[str]:
-        props = set(self.automaton.propositions)
+        props = self.automaton.propositions
         out = set()
         for o, loc in placement.items():
-            if loc in (None, LOOSE, UNSETTLED) or str(loc).startswith(LOOSE):
+            if loc in (None, LOOSE, UNSETTLED) or is_loose_location(loc):
                 continue
             p = f"{o}.{self.scene.label_of(loc)}"
             if p in props:
@@ -468,8 +465,6 @@ class TaskLoop(Executor):
         return "the task required: " + (" or ".join(f"({x})" for x in live) if live else "nothing possible")
 
     def _stop(self, reason: str, message: str) -> StepReport:
-        from core.executor import Failure
-
         idx = min(self.index, len(self.actions) - 1)
         action = self.actions[idx] if self.actions else ExecutedAction(ActionKind.HOLD, "-", INTER)
         self.failure = Failure(max(idx, 0), action, reason, message, self.world.time)
