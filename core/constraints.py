@@ -1,7 +1,9 @@
 """Vector-field-inequality constraints of thesis §4.2, one small class each.
 
 Every constraint writes its rows of ``lower <= W qdot <= upper`` into buffers handed to it by the QP
-(:meth:`Constraint.write`), so that a control step allocates nothing. An inequality of the thesis's
+(:meth:`Constraint.write`), so that a control step allocates nothing. It computes them over the
+end-effector twist [v; w] (:meth:`Constraint.rows`: a row G with W = G J, J the 6x6 end-effector
+Jacobian), so that the controller turns the rows of all constraints into joint space in one product. An inequality of the thesis's
 form ``W qdot <= w`` has ``lower = -inf``; an equality has ``lower = upper``. The constraint keeps
 the signed distances it guards from its last evaluation (``values``, named by ``labels``; positive
 means safe) for traces and the viewer, and its geometry (``geometry``) for drawing.
@@ -35,8 +37,26 @@ class Constraint(Protocol):
     labels: tuple[str, ...]
     values: np.ndarray
 
+    def rows(self, ee: EndEffector, G: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+        """Write this constraint's ``n_rows`` rows over the end-effector twist into the views ``G``
+        (n_rows x 6, W = G J), ``lower``, ``upper``. Every entry of ``G`` it ever makes nonzero it writes on
+        every call; the others it leaves alone (zero when ``G`` came zeroed)."""
+
     def write(self, ee: EndEffector, A: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
         """Write this constraint's ``n_rows`` rows into the views ``A`` (n_rows x 6), ``lower``, ``upper``."""
+
+
+class TwistRows:
+    """:meth:`write` from :meth:`rows`: the rows over the twist times the end-effector Jacobian."""
+
+    _twist = None
+
+    def write(self, ee: EndEffector, A: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+        """This constraint's ``n_rows`` rows of W (= G J) into ``A`` (n_rows x 6), ``lower``, ``upper``."""
+        if self._twist is None:
+            self._twist = np.zeros((self.n_rows, 6))
+        self.rows(ee, self._twist, lower, upper)
+        np.dot(self._twist, ee.jacobian, out=A)
 
 
 class BoxLimit(Protocol):
@@ -51,7 +71,7 @@ class BoxLimit(Protocol):
 # ---- planes -------------------------------------------------------------------------------------
 
 
-class PlaneKeepOut:
+class PlaneKeepOut(TwistRows):
     """Plane constraints W(pi_i) (eq. 4.8): -J_{p,n_pi} qdot <= eta_pi (d_{p,n_pi} - d_pi,safe).
 
     ``planes`` have normals pointing to the allowed side; one row per plane, all computed together.
@@ -69,6 +89,7 @@ class PlaneKeepOut:
         self.safe = float(safe)
         self.values = np.zeros(self.n_rows)
         self._minus_normals = -self.normals
+        self._eta = np.full(self.n_rows, self.eta)  # numpy takes a Python float argument at a cost
 
     @classmethod
     def of(cls, name: str, planes: Sequence, eta: float, safe: float, labels: Sequence[str] | None = None) -> "PlaneKeepOut":
@@ -86,18 +107,18 @@ class PlaneKeepOut:
     def geometry(self) -> tuple[Plane, ...]:
         return tuple(Plane(n.copy(), float(d - self.safe)) for n, d in zip(self.normals, self.offsets))
 
-    def write(self, ee, A, lower, upper):
+    def rows(self, ee, G, lower, upper):
         np.dot(self.normals, ee.position, out=self.values)
         np.subtract(self.values, self.offsets, out=self.values)  # d~ = d - d_safe
-        np.dot(self._minus_normals, ee.jacobian[:3], out=A)
-        np.multiply(self.values, self.eta, out=upper)
-        lower[:] = -INF
+        G[:, :3] = self._minus_normals  # -J_{p,n} = -n^T J_p
+        np.multiply(self.values, self._eta, out=upper)
+        lower.fill(-INF)
 
 
 # ---- cylinders ----------------------------------------------------------------------------------
 
 
-class ObjectCylinders:
+class ObjectCylinders(TwistRows):
     """Semi-infinite cylinders around non-manipulated objects, cut by a plane (eqs. 4.9-4.10).
 
     The restricted zone of object j is {p : D_{p,l_j} < R^2 and p_z < z_cut,j}: within R of the
@@ -129,7 +150,6 @@ class ObjectCylinders:
         self.eta_line = float(eta_line)
         self.eta_plane = float(eta_plane)
         self.values = np.zeros(self.n_rows)
-        self._G = np.zeros((self.n_rows, 3))
         self.on_line = np.zeros(self.n_rows, dtype=bool)  # which row each object used at the last write
         self.set_bases(bases)
 
@@ -162,14 +182,15 @@ class ObjectCylinders:
             for b, R, h in zip(self.bases, self.radii, self.cut_heights)
         )
 
-    def write(self, ee, A, lower, upper):
-        self._write_at(ee.position.tolist(), ee.jacobian[:3], A, lower, upper)
+    def rows(self, ee, G, lower, upper):
+        G[:, :3] = self._gradients(ee.position.tolist(), upper)
+        lower.fill(-INF)
 
-    def _write_at(self, point, Jp: np.ndarray, A, lower, upper) -> None:
-        """The rows for the guarded point ``point`` (three floats) with position Jacobian ``Jp`` (3 x 6)."""
+    def _gradients(self, point, upper) -> list[tuple[float, float, float]]:
+        """Each row's gradient over the guarded point ``point`` (three floats), and its bound into ``upper``."""
         px, py, pz = point
         s, values = self.slope, self.values
-        grads = []  # each row's gradient over p: one product with J_p for all rows
+        grads = []  # each row's gradient over p
         for i, (bx, by, cut, R) in enumerate(self._geom):  # k is small: scalar arithmetic beats numpy here
             rx, ry = px - bx, py - by  # offset from the vertical centre line
             D = rx * rx + ry * ry
@@ -186,11 +207,7 @@ class ObjectCylinders:
                 grads.append((-k * rx, -k * ry, -1.0))
                 upper[i] = self.eta_plane * vertical
                 values[i] = vertical
-        if grads:
-            G = self._G
-            G[:] = grads
-            np.dot(G, Jp, out=A)
-        lower[:] = -INF
+        return grads
 
 
 class HeldObjectGuard(ObjectCylinders):
@@ -221,8 +238,6 @@ class HeldObjectGuard(ObjectCylinders):
         self.labels = tuple(f"guard:{n}" for n in names)
         self.offset = np.asarray(offset, dtype=float).reshape(3).copy()
         self._o = tuple(self.offset.tolist())
-        self._Jc = np.zeros((3, 6))
-        self._M = np.hstack([np.eye(3), np.zeros((3, 3))])  # [I, -[R o]x]: J_c = M J
 
     def set_offset(self, offset) -> None:
         """The held object's centre in the end-effector frame."""
@@ -233,15 +248,15 @@ class HeldObjectGuard(ObjectCylinders):
         """The guarded point c = p + R o."""
         return ee.position + ee.rotation @ self.offset
 
-    def write(self, ee, A, lower, upper):
+    def rows(self, ee, G, lower, upper):
         (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = ee.rotation.tolist()  # plain floats: every step
         ox, oy, oz = self._o
         vx, vy, vz = r00 * ox + r01 * oy + r02 * oz, r10 * ox + r11 * oy + r12 * oz, r20 * ox + r21 * oy + r22 * oz  # R o
-        M = self._M  # the right half is -[R o]x
-        M[0, 4], M[0, 5], M[1, 3], M[1, 5], M[2, 3], M[2, 4] = vz, -vy, -vz, vx, vy, -vx
-        np.dot(M, ee.jacobian, out=self._Jc)  # J_c = J_p - [R o]x J_w
         px, py, pz = ee.position.tolist()
-        self._write_at((px + vx, py + vy, pz + vz), self._Jc, A, lower, upper)
+        # over the twist, g^T J_c = g^T J_p - g^T [R o]x J_w = [g; (R o) x g]^T [J_p; J_w]
+        G[:] = [(gx, gy, gz, vy * gz - vz * gy, vz * gx - vx * gz, vx * gy - vy * gx)
+                for gx, gy, gz in self._gradients((px + vx, py + vy, pz + vz), upper)]
+        lower.fill(-INF)
 
     def fit_start(self, ee, clearance: float = 2e-3) -> list[str]:
         """Shrink the guards the start lies in (or within ``clearance`` of) to ``clearance`` outside
@@ -261,7 +276,7 @@ class HeldObjectGuard(ObjectCylinders):
         return shrunk
 
 
-class RobotAxisCylinder:
+class RobotAxisCylinder(TwistRows):
     """Infinite cylinder about the robot base z axis (eq. 4.11): -J_{p,l_z} qdot <= eta_l (D_{p,l_z} - R_z^2)."""
 
     n_rows = 1
@@ -271,7 +286,6 @@ class RobotAxisCylinder:
         self.labels = ("robot_axis",)
         self.base = np.asarray(base, dtype=float).reshape(3).copy()
         self._bx, self._by = float(self.base[0]), float(self.base[1])
-        self._g = np.zeros(3)
         self.radius = float(radius)
         self.eta = float(eta)
         self.values = np.zeros(1)
@@ -280,14 +294,12 @@ class RobotAxisCylinder:
     def geometry(self) -> Cylinder:
         return Cylinder(Line.through(self.base, (0, 0, 1)), self.radius)
 
-    def write(self, ee, A, lower, upper):
+    def rows(self, ee, G, lower, upper):
         px, py, _ = ee.position.tolist()
         rx, ry = px - self._bx, py - self._by
         D = rx * rx + ry * ry
         self.values[0] = math.sqrt(D) - self.radius
-        g = self._g
-        g[0], g[1] = -2.0 * rx, -2.0 * ry
-        np.dot(g, ee.jacobian[:3], out=A[0])  # -J_{p,l_z} = -2 r^T J_p
+        G[0, 0], G[0, 1] = -2.0 * rx, -2.0 * ry  # -J_{p,l_z} = -2 r^T J_p
         upper[0] = self.eta * (D - self.radius**2)
         lower[0] = -INF
 
@@ -295,7 +307,7 @@ class RobotAxisCylinder:
 # ---- lines --------------------------------------------------------------------------------------
 
 
-class CentreLine:
+class CentreLine(TwistRows):
     """Object centre-line constraint W(l_object) (eq. 4.12), as two equality rows.
 
     Eq. 4.12 reads J_{p,l} qdot = 0 with J_{p,l} = 2 r^T J_p the gradient of the squared distance
@@ -330,15 +342,15 @@ class CentreLine:
     def geometry(self) -> Line:
         return self.line
 
-    def write(self, ee, A, lower, upper):
+    def rows(self, ee, G, lower, upper):
         off = self._perp @ (ee.position - self._point)  # perpendicular components of r
         self.values[0] = np.sqrt(off @ off)
-        np.dot(self._perp, ee.jacobian[:3], out=A)
+        G[:, :3] = self._perp  # e_i^T J_p
         np.multiply(off, -self.gain, out=upper)
         lower[:] = upper
 
 
-class ApproachCone:
+class ApproachCone(TwistRows):
     """Line-cone W(l_z,cone) (Quiroz-Omaña and Adorno 2019): the approach axis within phi_safe of ``axis``.
 
     With a the end-effector approach axis and t the cone axis (down), the distance
@@ -358,21 +370,18 @@ class ApproachCone:
         self.d_safe = 2.0 - 2.0 * np.cos(self.angle)
         self.values = np.zeros(1)
         self._t = tuple(self.axis.tolist())
-        self._g = np.zeros(3)
 
     @property
     def geometry(self) -> tuple[np.ndarray, float]:
         return self.axis, self.angle
 
-    def write(self, ee, A, lower, upper):
+    def rows(self, ee, G, lower, upper):
         ax, ay, az = ee.rotation[:, 0].tolist()  # approach axis a
         tx, ty, tz = self._t
         c = ax * tx + ay * ty + az * tz
         self.values[0] = self.angle - math.acos(min(1.0, max(-1.0, c)))
-        # J_D = -2 (a x t)^T J_w
-        g = self._g
-        g[0], g[1], g[2] = -2.0 * (ay * tz - az * ty), -2.0 * (az * tx - ax * tz), -2.0 * (ax * ty - ay * tx)
-        np.dot(g, ee.jacobian[3:], out=A[0])
+        # J_D = -2 (a x t)^T J_w: the angular part of the twist row
+        G[0, 3:] = -2.0 * (ay * tz - az * ty), -2.0 * (az * tx - ax * tz), -2.0 * (ax * ty - ay * tx)
         upper[0] = self.eta * (self.d_safe - (2.0 - 2.0 * c))
         lower[0] = -INF
 
@@ -380,7 +389,7 @@ class ApproachCone:
 # ---- regions of interest ------------------------------------------------------------------------
 
 
-class PointCone:
+class PointCone(TwistRows):
     """Point-cone constraint W(l_cone^point) (eq. 4.23) keeping p inside the inverted cone trunk.
 
     Set-up (eqs. 4.13-4.15) is :meth:`ConeTrunk.around`, done once per action. Per step (eqs.
@@ -411,7 +420,6 @@ class PointCone:
         self._cos = 1.0 / math.sqrt(1.0 + trunk.tan_phi**2)
         self._anchor = trunk.anchor
         self._nt = tuple(self._n.tolist())
-        self._g = np.zeros(3)
         self._ct = tuple(self._c.tolist())
         self._c_height = float(self._n @ self._c) - self._d  # height of the axis point (0: on the plane)
 
@@ -419,7 +427,7 @@ class PointCone:
     def geometry(self) -> ConeTrunk:
         return self.trunk
 
-    def write(self, ee, A, lower, upper):
+    def rows(self, ee, G, lower, upper):
         px, py, pz = ee.position.tolist()
         nx, ny, nz = self._nt
         vx, vy, vz = px - self._ct[0], py - self._ct[1], pz - self._ct[2]
@@ -430,9 +438,8 @@ class PointCone:
         R1 = self._r + self._tan * (h_c - self._anchor)  # R' (eq. 4.16)
         self.values[0] = (R1 - math.sqrt(D2)) * self._cos
         k = 2.0 * self._tan * R1  # 2 tan^2(phi) (h + h_c)
-        g = self._g  # J_cone,p = (2 u - k n)^T J_p (eq. 4.23)
-        g[0], g[1], g[2] = 2.0 * ux - k * nx, 2.0 * uy - k * ny, 2.0 * uz - k * nz
-        np.dot(g, ee.jacobian[:3], out=A[0])
+        # J_cone,p = (2 u - k n)^T J_p (eq. 4.23): the linear part of the twist row
+        G[0, :3] = 2.0 * ux - k * nx, 2.0 * uy - k * ny, 2.0 * uz - k * nz
         upper[0] = self.eta * (R1 * R1 - D2)  # eta_l D~_l (eqs. 4.17, 4.23)
         lower[0] = -INF
 
@@ -492,3 +499,27 @@ class JointVelocityLimits:
     def bounds(self, q, lower, upper):
         np.maximum(lower, self._minus, out=lower)
         np.minimum(upper, self.limit, out=upper)
+
+
+class JointBox:
+    """W(qdot) as one box: :class:`JointPositionLimits` intersected with :class:`JointVelocityLimits`.
+
+    The same bounds as starting from an unbounded box and tightening it with each limit in turn,
+    max(k (q_min' - q) / T, -qdot_max) <= qdot <= min(k (q_max' - q) / T, qdot_max), in four numpy calls
+    (it runs every control period).
+    """
+
+    name = "W(q) & W(qdot)"
+
+    def __init__(self, position: JointPositionLimits, velocity: JointVelocityLimits):
+        self.position, self.velocity = position, velocity
+        self._scaled = np.zeros(len(position.lower))
+
+    def write(self, q, lower, upper):
+        """Overwrite ``lower`` and ``upper`` with the box at ``q``."""
+        p, v, rq = self.position, self.velocity, self._scaled
+        np.multiply(q, p._rates, out=rq)
+        np.subtract(p._rate_lower, rq, out=lower)
+        np.maximum(lower, v._minus, out=lower)
+        np.subtract(p._rate_upper, rq, out=upper)
+        np.minimum(upper, v.limit, out=upper)

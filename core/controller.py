@@ -35,6 +35,7 @@ from core.constraints import (
     ApproachCone,
     CentreLine,
     HeldObjectGuard,
+    JointBox,
     JointPositionLimits,
     JointVelocityLimits,
     ObjectCylinders,
@@ -103,6 +104,7 @@ class MotionController:
         self.objective = None
         self.constraints: list = []
         self.limits: list = []
+        self._box: JointBox | None = None
         self.region_of_interest: PyramidTrunk | ConeTrunk | None = None
         self.free_space: ConeTrunk | None = None
         """The cone trunk over the free disk a relaxed hold into an occupied region lands in (issue 9)."""
@@ -130,6 +132,7 @@ class MotionController:
         self._world = None
         self._land_yaw = None
         self.constraints, self.limits = [], []
+        self._box = None
         self.objective = None
         self._qp = None
         if spec.objective is None:
@@ -175,7 +178,9 @@ class MotionController:
             self._slices.append((c, slice(i, i + c.n_rows)))
             i += c.n_rows
         qp = self._qp
-        self._views = [(c, qp.W[s], qp.lower[s], qp.upper[s]) for c, s in self._slices]
+        # the rows over the end-effector twist, turned into joint space in one product per step (W = G J)
+        self._twist = np.zeros((n_rows, 6))
+        self._views = [(c, self._twist[s], qp.lower[s], qp.upper[s]) for c, s in self._slices]
         self._stability = self.params.stability(spec.objective)
         self._labels = [label for c in self.constraints for label in c.labels]
         # the constraints update their values in place: make them views of one array, read in one call per step
@@ -196,10 +201,17 @@ class MotionController:
         self._key = self._world_key(world)
         self._prev = [0.0] * self.objective.size  # task error at the last step (plain floats: a few, every step)
         self._regularise = (self.params.damping + self.params.smoothing) * np.eye(6)
+        # per-step constants as arrays: numpy takes a Python float argument at a cost (~0.3 us a call)
+        p = self.params
+        self._gain = np.full(6, float(p.gain))
+        self._widened = [None if w is None else np.full(6, w * p.max_acceleration * p.period) for w in ACCELERATION_WIDENING]
 
     def _joint_box(self, q: np.ndarray) -> None:
         """The QP's box from the joint position and velocity limits W(qdot) at ``q``."""
         qp = self._qp
+        if self._box is not None:
+            self._box.write(q, qp.box_lo, qp.box_hi)
+            return
         qp.box_lo.fill(-INF)
         qp.box_hi.fill(INF)
         for lim in self.limits:
@@ -211,6 +223,7 @@ class MotionController:
             JointPositionLimits(r.lower, r.upper, cp.joint_gain, cp.joint_range, self.params.period),
             JointVelocityLimits(r.velocity_limit),
         ]
+        self._box = JointBox(*self.limits)  # the two as one box, in a few numpy calls
         return []
 
     def _plane(self, world: WorldState, ee):
@@ -470,19 +483,19 @@ class MotionController:
         np.dot(Jt, J, out=H)
         np.add(H, self._regularise, out=H)  # H = J^T J + lambda I (+ mu I)
         np.dot(Jt, err, out=g)
-        np.multiply(g, p.gain, out=g)  # g = eta J^T x~
+        np.multiply(g, self._gain, out=g)  # g = eta J^T x~
         if p.smoothing:  # + mu ||qdot - qdot_prev||^2
             g -= p.smoothing * self._qdot_prev
-        for c, W, lo, hi in self._views:
-            c.write(ee, W, lo, hi)
+        for c, G, lo, hi in self._views:
+            c.rows(ee, G, lo, hi)
+        np.dot(self._twist, ee.jacobian, out=qp.W)
         self._joint_box(q)
         if p.max_acceleration:
             # cannot slow down in time within the bound: widen it step by step, last drop it (this step only)
             lo, hi, t = qp.box_lo, qp.box_hi, self._tmp6
             prev = self._qdot_prev
-            for widen in ACCELERATION_WIDENING:
-                if widen is not None:  # lo = max(lo, min(prev - dv, hi)), then hi = min(hi, max(prev + dv, lo))
-                    dv = widen * p.max_acceleration * p.period
+            for dv in self._widened:  # max_acceleration * T times each ACCELERATION_WIDENING factor, as arrays
+                if dv is not None:  # lo = max(lo, min(prev - dv, hi)), then hi = min(hi, max(prev + dv, lo))
                     np.subtract(prev, dv, out=t)
                     np.minimum(t, hi, out=t)
                     np.maximum(lo, t, out=lo)

@@ -84,9 +84,6 @@ class ControlQP:
         self._l, self._u = self._lu[0], self._lu[1]
         self.box_lo, self.box_hi = self._l[:n], self._u[:n]
         self.lower, self.upper = self._l[n:], self._u[n:]
-        self._row_bounds = self._lu[:, n:]
-        self._finite = np.zeros((2, n_rows), dtype=bool)
-        self._abs = np.zeros((2, n_rows))
         self.relaxed_rows = 0
         self._norms = np.zeros(n_rows)
         self._norms_col = self._norms[:, None]
@@ -102,15 +99,23 @@ class ControlQP:
         self._A_columns = self._Aall.T
         self._osqp = None
         self.fallbacks = 0  # OSQP solves finished by DAQP
+        # numpy takes a Python float argument at a cost (~0.3 us a call): the constants as arrays
+        self._big = np.full(n, BIG)
+        self._minus_big = -self._big
+        self._row_big = np.full(n_rows, BIG)
+        self._row_minus_big = -self._row_big
+        self._finite_lo = np.zeros(n_rows, dtype=bool)
+        self._finite_hi = np.zeros(n_rows, dtype=bool)
 
     # ---- assembly ------------------------------------------------------------------------------
     def _sanitise(self) -> None:
-        """Box and rows as the solvers take them (a handful of numpy calls: this runs every control period)."""
+        """Box and rows as the solvers take them (a handful of numpy calls on contiguous vectors, with no
+        Python float arguments: this runs every control period)."""
         lo, hi = self.box_lo, self.box_hi
         np.maximum(hi, lo, out=hi)  # box: velocity limits win over a joint limit
-        # only the box can hold bounds beyond +-BIG (a joint limit of +-INF scaled by its gain); rows use INF
-        np.maximum(lo, -BIG, out=lo)
-        np.minimum(hi, BIG, out=hi)
+        # only the box can hold bounds beyond +-BIG (a limit of +-inf written by hand); rows use INF
+        np.maximum(lo, self._minus_big, out=lo)
+        np.minimum(hi, self._big, out=hi)
         if not self.m:
             return
         norms = self._norms
@@ -128,10 +133,12 @@ class ControlQP:
         # row's normal (a squared-distance or cone row would otherwise count in its own units)
         np.sqrt(norms, out=norms)
         np.divide(self.W, self._norms_col, out=self.W)
-        bounds = self._row_bounds  # lower and upper rows at once; an infinite bound stays infinite
-        np.absolute(bounds, out=self._abs)
-        np.less(self._abs, BIG, out=self._finite)
-        np.divide(bounds, norms, out=bounds, where=self._finite)
+        # an infinite bound (-INF below, INF above) stays infinite
+        lower, upper = self.lower, self.upper
+        np.greater(lower, self._row_minus_big, out=self._finite_lo)
+        np.divide(lower, norms, out=lower, where=self._finite_lo)
+        np.less(upper, self._row_big, out=self._finite_hi)
+        np.divide(upper, norms, out=upper, where=self._finite_hi)
 
     def solve(self) -> QPResult:
         self._sanitise()
@@ -157,6 +164,16 @@ class ControlQP:
         self._core = getattr(self._osqp, "_solver", None)
         if not all(hasattr(self._core, a) for a in ("update_data_vec", "update_data_mat", "solve", "info", "solution")):
             self._core = None
+        else:  # its bound methods, looked up once
+            self._update_vec, self._update_mat, self._core_solve = (
+                self._core.update_data_vec, self._core.update_data_mat, self._core.solve)
+        # polishing on and off through the compiled solver's own settings (the wrapper's update_settings
+        # walks every setting by name, ~3.5 us)
+        self._settings = None
+        if self._core is not None and hasattr(self._core, "get_settings") and hasattr(self._core, "update_settings"):
+            settings = self._core.get_settings()
+            if hasattr(settings, "polishing"):
+                self._settings = settings
 
     def _solve_osqp(self) -> QPResult:
         if self._osqp is None:
@@ -165,10 +182,9 @@ class ControlQP:
             Px, Ax = self._Px, self._Ax
             np.take(self.H, self._triu_flat, out=Px)
             self._Ax_columns[:] = self._A_columns
-            core = self._core
-            if core is not None:
-                core.update_data_vec(self.g, self._l, self._u)  # q, l, u
-                core.update_data_mat(Px, None, Ax, None)  # P_x, P_i, A_x, A_i: values only, same pattern
+            if self._core is not None:
+                self._update_vec(self.g, self._l, self._u)  # q, l, u
+                self._update_mat(Px, None, Ax, None)  # P_x, P_i, A_x, A_i: values only, same pattern
             else:
                 self._osqp.update(Px=Px, q=self.g, Ax=Ax, l=self._l, u=self._u)
         info, x, y = self._run_osqp()
@@ -189,7 +205,7 @@ class ControlQP:
 
     def _run_osqp(self):
         if self._core is not None:
-            self._core.solve()
+            self._core_solve()
             sol = self._core.solution  # each attribute access builds a new wrapper: read once
             return self._core.info, sol.x, sol.y
         res = self._osqp.solve(raise_error=False)
@@ -206,7 +222,11 @@ class ControlQP:
         active = y is not None and float(np.dot(y, y)) > 1e-18  # a nonzero dual: ||y|| > 1e-9
         if active != self._polishing:
             self._polishing = active
-            self._osqp.update_settings(polishing=active)
+            if self._settings is not None:
+                self._settings.polishing = active
+                self._core.update_settings(self._settings)
+            else:
+                self._osqp.update_settings(polishing=active)
 
     def violation(self, x: np.ndarray) -> float:
         """Largest bound violation of ``x`` (0 when feasible)."""

@@ -147,14 +147,14 @@ class Jaco:
         self._cont_j = np.flatnonzero(self.continuous)  # integer indices: cheaper than boolean masks per step
         self._rev_j = np.flatnonzero(~self.continuous)
         self._q9 = pin.neutral(model)
-        # q9 from the angles in plain floats (a handful of joints, every step): the value at each q9 entry is
-        # entry _q9_source[k] of angles + cos(continuous angles) + sin(continuous angles)
-        source = np.zeros(model.nq, dtype=int)
-        source[self._rev_i] = self._rev_j
-        source[self._cont_c] = 6 + np.arange(len(self._cont_j))
-        source[self._cont_s] = 6 + len(self._cont_j) + np.arange(len(self._cont_j))
-        self._q9_source = source.tolist()
-        self._cont_list = self._cont_j.tolist()
+        # q9 from the angles in plain floats (a handful of joints, every step): entry k of q9 is f(angles[j])
+        # for (f, j) = _q9_plan[k], f one of float (revolute), cos and sin (continuous: Pinocchio's (cos, sin))
+        plan = [None] * model.nq
+        for j, k in zip(self._rev_j.tolist(), self._rev_i.tolist()):
+            plan[k] = (float, j)
+        for j, k in zip(self._cont_j.tolist(), self._cont_c.tolist()):
+            plan[k], plan[k + 1] = (math.cos, j), (math.sin, j)
+        self._q9_plan = plan
         self._link_ids = {
             f.name: i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY
         }
@@ -170,10 +170,8 @@ class Jaco:
     def configuration(self, q: np.ndarray) -> np.ndarray:
         """Pinocchio configuration (nq = 9) of the 6 joint angles ``q`` (a reused buffer)."""
         a = np.asarray(q, dtype=float).tolist()
-        cont = [a[j] for j in self._cont_list]
-        values = a + [math.cos(x) for x in cont] + [math.sin(x) for x in cont]
         q9 = self._q9
-        q9[:] = [values[k] for k in self._q9_source]
+        q9[:] = [f(a[j]) for f, j in self._q9_plan]
         return q9
 
     def angles(self, q9: np.ndarray) -> np.ndarray:
