@@ -108,6 +108,11 @@ class ActionSpec:
     """Target plane and region of interest of a distance-to-plane step."""
     relaxed: "ActionSpec | None" = None
     """The second column: this action at relax level ``all`` (None: it stays as it is)."""
+    turn_for_landing: bool = False
+    """A pose step followed by a relaxed hold into a region that holds objects ends turned to the
+    yaw that hold lands with (:func:`landing_yaw`, ours, issue 9): the turn happens up at ``inter``
+    where nothing stands near, and the relaxed hold then only keeps that yaw on its way down, so the
+    fingers open clear of the neighbours."""
 
     def at(self, level: str) -> "ActionSpec":
         """This row at relax level ``level`` (one of :data:`RELAX_LEVELS`)."""
@@ -128,7 +133,7 @@ TABLE_4_1: dict[ActionKind, ActionSpec] = {
     ActionKind.GRASP: ActionSpec(None),
     ActionKind.POST_GRASP_HOLD: ActionSpec("pose", _CARRY, EXCLUDE_HELD,
                                            relaxed=ActionSpec("plane", _RELAXED_CARRY, EXCLUDE_HELD, relaxation=_LIFT)),
-    ActionKind.HOLD: ActionSpec("pose", _CARRY, EXCLUDE_HELD,
+    ActionKind.HOLD: ActionSpec("pose", _CARRY, EXCLUDE_HELD, turn_for_landing=True,
                                 relaxed=ActionSpec("plane", _RELAXED_CARRY, EXCLUDE_HELD,
                                                    relaxation=Relaxation(PLANE_SAFE, REGION_AHEAD, keep_orientation=True))),
     ActionKind.RELAXED_HOLD: ActionSpec("plane", _RELAXED_CARRY, EXCLUDE_HELD, relaxation=Relaxation(PLANE_TARGET, REGION_TARGET)),

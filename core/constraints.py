@@ -356,18 +356,22 @@ class ApproachCone(TwistRows):
     With a the end-effector approach axis and t the cone axis (down), the distance
     D = ||a - t||^2 = 2 - 2 cos(phi) must stay below D_safe = 2 - 2 cos(phi_safe):
     J_D qdot <= eta (D_safe - D), with J_D = -2 (a x t)^T J_w since da/dt = w x a.
-    ``values`` holds phi_safe - phi (rad).
+    ``values`` holds phi_safe - phi (rad). ``safe`` (rad, ours) enforces the cone ``safe`` narrower than
+    phi_safe, as d_pi,safe does for planes (eq. 4.8): the servoed arm lags the commanded velocity by a
+    few periods, and an axis that rides the boundary at speed overshoots the enforced angle by about
+    1-2 mrad; ``values`` stay measured against phi_safe itself.
     """
 
     n_rows = 1
 
-    def __init__(self, angle: float, eta: float, axis: np.ndarray = DOWN, name: str = "W(l_z,cone)"):
+    def __init__(self, angle: float, eta: float, axis: np.ndarray = DOWN, name: str = "W(l_z,cone)", safe: float = 0.0):
         self.name = name
         self.labels = ("approach_cone",)
         self.angle = float(angle)
         self.eta = float(eta)
+        self.safe = float(safe)
         self.axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-        self.d_safe = 2.0 - 2.0 * np.cos(self.angle)
+        self.d_safe = 2.0 - 2.0 * np.cos(self.angle - self.safe)
         self.values = np.zeros(1)
         self._t = tuple(self.axis.tolist())
 
@@ -398,15 +402,18 @@ class PointCone(TwistRows):
     [J_{p,l} - 2 tan(phi) R' J_{p,pi}] qdot <= eta_l D~_l  (2 tan^2(phi)(h + h_c) = 2 tan(phi) R').
     ``values`` holds the signed distance to the cone's surface, (R' - D) cos(phi) (m), positive
     inside: like the planes' values it is measured perpendicular to the boundary, so a flat cone
-    (large phi) does not report a tracking error along its axis as a large radial one.
+    (large phi) does not report a tracking error along its axis as a large radial one. ``safe`` (m,
+    ours) enforces the trunk ``safe`` narrower, R' - safe in place of R' (as d_pi,safe does for planes,
+    eq. 4.8), against the servos' lag; ``values`` stay measured against the trunk itself.
     """
 
     n_rows = 1
 
-    def __init__(self, trunk: ConeTrunk, eta: float, name: str = "W(l_cone^point)"):
+    def __init__(self, trunk: ConeTrunk, eta: float, name: str = "W(l_cone^point)", safe: float = 0.0):
         self.name = name
         self.labels = ("point_cone",)
         self.eta = float(eta)
+        self.safe = float(safe)
         self.values = np.zeros(1)
         self.set_trunk(trunk)
 
@@ -437,6 +444,7 @@ class PointCone(TwistRows):
         D2 = ux * ux + uy * uy + uz * uz
         R1 = self._r + self._tan * (h_c - self._anchor)  # R' (eq. 4.16)
         self.values[0] = (R1 - math.sqrt(D2)) * self._cos
+        R1 = max(R1 - self.safe, 0.0)  # the enforced trunk
         k = 2.0 * self._tan * R1  # 2 tan^2(phi) (h + h_c)
         # J_cone,p = (2 u - k n)^T J_p (eq. 4.23): the linear part of the twist row
         G[0, :3] = 2.0 * ux - k * nx, 2.0 * uy - k * ny, 2.0 * uz - k * nz

@@ -154,18 +154,19 @@ class MotionController:
             A.HELD_GUARD: lambda: self._held_guard(ee, world),
             A.ROBOT_AXIS: lambda: [RobotAxisCylinder(self.robot.base, cp.axis_radius, cp.axis_eta)],
             A.CENTRE_LINE: lambda: [CentreLine(world.object_base(action.object), gain=cp.line_gain, object_name=action.object)],
-            A.APPROACH_CONE: lambda: [ApproachCone(cp.cone_angle, cp.cone_eta)],
+            A.APPROACH_CONE: lambda: [ApproachCone(cp.cone_angle, cp.cone_eta, safe=cp.cone_safe)],
             A.REGION: lambda: self._region(action, ee, world),
         }
         for family in spec.constraints:
             self.constraints += builders[family]()
+        self._turn_yaw = self._landing_turn(ee, world) if spec.objective == "pose" and spec.turn_for_landing else None
         if spec.objective == "pose":
-            self.objective = PoseObjective(*pose_target(action.kind, action.object, action.location, world, scene, ee, self._start))
-        elif spec.relaxation.keep_orientation or (self.free_space is not None and self.free_space.tan_phi == 0.0):
-            # straight down into a free disk of a shared region (issue 9): hold the gripper down as it goes, so
-            # the free rotation does not tilt it against the line-cone in the narrow column, turned so that
-            # the fingers open away from the objects already there (ours). From farther (the exact hold to
-            # inter went first) the thesis's free rotation: a turn on the way down the flat cone stalled it.
+            self.objective = PoseObjective(*self._pose_target(world, ee))
+        elif spec.relaxation.keep_orientation or self.free_space is not None:
+            # into a free disk of a shared region (issue 9): hold the gripper down as it goes, so the free
+            # rotation does not tilt it against the line-cone, at the yaw whose open fingers miss the objects
+            # already there (ours). The exact hold to inter turned to it first (turn_for_landing), so a
+            # relaxed hold from there only keeps its yaw: a turn on the way down a flat cone stalled it.
             yaw = self._land_yaw if self._land_yaw is not None else A.ee_yaw(ee.rotation)
             self.objective = PlaneDistanceObjective(self._plane(world, ee), rotation=pointing_down(yaw))
         else:
@@ -200,11 +201,33 @@ class MotionController:
                                     and tuple(self._guard.objects) == tuple(self._cyl_names) and self._cylinders is not self._guard)
         self._key = self._world_key(world)
         self._prev = [0.0] * self.objective.size  # task error at the last step (plain floats: a few, every step)
+        self._track_motion = spec.objective == "plane"  # a relaxed step stalls only when the end-effector stays too
+        self._prev_position = [0.0, 0.0, 0.0]
         self._regularise = (self.params.damping + self.params.smoothing) * np.eye(6)
         # per-step constants as arrays: numpy takes a Python float argument at a cost (~0.3 us a call)
         p = self.params
         self._gain = np.full(6, float(p.gain))
         self._widened = [None if w is None else np.full(6, w * p.max_acceleration * p.period) for w in ACCELERATION_WIDENING]
+
+    def _pose_target(self, world: WorldState, ee) -> tuple[np.ndarray, np.ndarray]:
+        """Table 4.1's pose target (:func:`core.actions.pose_target`), turned to the landing yaw when
+        the row says so (:attr:`ActionSpec.turn_for_landing`)."""
+        act = self.action
+        position, rotation = pose_target(act.kind, act.object, act.location, world, self.scene, ee, self._start)
+        return position, (rotation if self._turn_yaw is None else pointing_down(self._turn_yaw))
+
+    def _landing_turn(self, ee, world: WorldState) -> float | None:
+        """The yaw the next relaxed hold lands with when it goes into a region that holds objects (None
+        otherwise, or when that region is full: the relaxed hold will say so)."""
+        then = self.then
+        if then is None or then.kind is not ActionKind.RELAXED_HOLD or then.location not in world.regions:
+            return None
+        try:
+            spot = self._landing(then.location, ee, world)
+        except RegionFull:
+            return None
+        yaw, self._land_yaw = self._land_yaw, None  # the relaxed hold computes its own from where it starts
+        return yaw if spot is not None else None
 
     def _joint_box(self, q: np.ndarray) -> None:
         """The QP's box from the joint position and velocity limits W(qdot) at ``q``."""
@@ -239,7 +262,7 @@ class MotionController:
         if rule == A.REGION_COLUMN:  # straight along the plane normal from here
             self.region_of_interest = ConeTrunk.around(plane, ee.position, cp.column_radius, ee.position, margin=0.0,
                                                        anchor=self.params.error_norm)
-            return [PointCone(self.region_of_interest, cp.relaxed_region_eta)]
+            return [PointCone(self.region_of_interest, cp.relaxed_region_eta, safe=cp.point_cone_safe)]
         if rule == A.REGION_AHEAD:  # towards the disk above the place the next relaxed hold goes down into
             ahead = self._ahead(ee, world)
             if ahead is None:  # the region moved so that the way passes the robot axis: keep the old disk
@@ -247,7 +270,7 @@ class MotionController:
                 ahead = (old.center, old.radius) if old is not None else (ee.position, cp.column_radius)
             self.region_of_interest = ConeTrunk.around(plane, ahead[0], ahead[1], ee.position, margin=cp.ahead_margin,
                                                        anchor=self.params.error_norm)
-            return [PointCone(self.region_of_interest, cp.relaxed_region_eta)]
+            return [PointCone(self.region_of_interest, cp.relaxed_region_eta, safe=cp.point_cone_safe)]
         loc, offset = action.location, self._grasp_offset(ee, world)
         centre = world.region(loc) + offset
         if self.scene.region_shape == "square":
@@ -257,13 +280,13 @@ class MotionController:
         else:
             self.region_of_interest = ConeTrunk.around(plane, centre, self.scene.target_radius_of(loc), ee.position,
                                                        margin=cp.region_margin, anchor=self.params.error_norm)
-            out = [PointCone(self.region_of_interest, cp.point_cone_eta)]
+            out = [PointCone(self.region_of_interest, cp.point_cone_eta, safe=cp.point_cone_safe)]
         spot = self._landing(loc, ee, world)
         if spot is not None:
             # anchored on the target plane itself (anchor 0): a narrow disk far from the start gives a flat
             # cone whose apex, with the region's anchor, would lie above the plane the hold must reach
             self.free_space = ConeTrunk.around(plane, spot.center + offset, spot.radius, ee.position, margin=cp.region_margin)
-            cone = PointCone(self.free_space, cp.point_cone_eta, name=FREE_SPACE)
+            cone = PointCone(self.free_space, cp.point_cone_eta, name=FREE_SPACE, safe=cp.point_cone_safe)
             cone.labels = ("free_space",)
             out.append(cone)
         return out
@@ -446,7 +469,7 @@ class MotionController:
         if self._line is not None:
             self._line.set_line(world.object_base(act.object))
         if self.objective.kind == "pose":
-            self.objective.set_target(*pose_target(act.kind, act.object, act.location, world, self.scene, ee, self._start))
+            self.objective.set_target(*self._pose_target(world, ee))
             return
         self.objective.set_plane(self._plane(world, ee))
         if self._region_c is not None:  # the region moved: set the region of interest up again from here
@@ -516,15 +539,25 @@ class MotionController:
             why = self._infeasibility() if res.status == "infeasible" else res.message
             return StepResult(np.zeros(6), res.status, norm, distances, f"{self.action}: QP {res.status} at step {self.steps}: {why}")
         self._qdot_prev[:] = res.x
-        status, message = self._stop(e, norm)
+        status, message = self._stop(e, norm, ee.position)
         return StepResult(res.x, status, norm, distances, message)  # res.x is the QP's own copy
 
-    def _stop(self, err: list[float], norm: float) -> tuple[str, str]:
+    def _stop(self, err: list[float], norm: float, position: np.ndarray) -> tuple[str, str]:
+        """Table 6.3's stop criteria: converged at the error norm, stalled when the task error changes
+        less than the stability threshold for ``stability_count`` steps. A distance-to-plane step also
+        counts the end-effector's own motion as change (ours): riding a region's boundary it may slide
+        round an obstacle for a while with its height nearly still, which is progress, not a local
+        minimum; stalled means neither the error nor the end-effector moves."""
         p = self.params
         lateral = self.spec.lateral_tolerance
         if norm <= p.error_norm and (lateral is None or math.hypot(err[0], err[1]) <= lateral):
             return "converged", f"{self.action}: converged, task error {norm:.4f} <= {p.error_norm}"
         change = math.dist(err, self._prev) if self.steps > 1 else math.inf
+        if self._track_motion:
+            here = position.tolist()
+            if self.steps > 1:
+                change = max(change, math.dist(here, self._prev_position))
+            self._prev_position = here
         self._prev = err
         self._stable = self._stable + 1 if change < self._stability else 0
         if self._stable >= p.stability_count:

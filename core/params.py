@@ -33,8 +33,14 @@ class ConstraintParams:
     # end-effector approach-axis line-cone W(l_z,cone)
     cone_eta: float = 50.0
     cone_angle: float = 0.1
+    # enforced this much (rad) inside cone_angle (ours, like d_pi,safe of eq. 4.8): riding the boundary at
+    # speed, the servoed arm overshot the enforced angle by up to 2.4 mrad (tidy scene, campaigns)
+    cone_safe: float = 0.002
     # circular target region point-cone W(l_cone^point) (eq. 4.23); r = r_d comes from the scene
     point_cone_eta: float = 50.0
+    # every point-cone (regions of interest, free space) is enforced this much (m) inside its trunk (ours, like
+    # d_pi,safe of eq. 4.8): riding a flat cone's boundary the servoed arm overshot it by up to 1.4 mm
+    point_cone_safe: float = 0.001
     # extra room (m) given to the region of interest at the start height so the start is strictly inside (ours)
     region_margin: float = 1e-3
     # radius (m) of the vertical column a relaxed post-grasp hold or post-place move rises in (ours)

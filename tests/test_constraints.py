@@ -52,6 +52,8 @@ def constraints():
         "centre line": (CentreLine(np.array([0.3, 0.1, 0.0]), gain=10.0), 10.0),
         "approach cone": (ApproachCone(0.1, 50.0), 50.0),
         "point cone": (PointCone(cone, 50.0), 50.0),
+        "approach cone, enforced inside": (ApproachCone(0.1, 50.0, safe=0.002), 50.0),
+        "point cone, enforced inside": (PointCone(cone, 50.0, safe=0.001), 50.0),
         # a relaxed hold's cone trunk below a plane above the start (normal down, level "all")
         "point cone under a plane": (PointCone(ConeTrunk.around(Plane(np.array([0.0, 0.0, -1.0]), -0.5), [0.1, 0.3, 0], 0.0434,
                                                                 start, margin=0.02, anchor=0.009), 50.0), 50.0),
@@ -88,6 +90,27 @@ def test_rows_are_minus_the_gradient_of_the_guarded_function(robot, name):
         assert np.allclose(A, fd, atol=1e-5, rtol=1e-4), name
         checked += 1
     assert checked >= 15
+
+
+def test_a_safety_margin_tightens_the_row_but_not_the_reported_distance():
+    """``safe`` enforces a cone narrower than the one whose signed distance is reported: 0.5 mm inside
+    the trunk (0.5 mrad inside the cone) is outside the enforced one, so the row pushes back in."""
+    J = np.vstack([np.hstack([np.eye(3), np.zeros((3, 3))]), np.hstack([np.zeros((3, 3)), np.eye(3)])])
+    trunk = ConeTrunk.around(TARGET, [0.0, 0.0, 0.0], 0.05, [0.0, 0.0, 0.3])  # a cylinder-like trunk of radius 0.05
+    trunk = ConeTrunk(TARGET, trunk.center, 0.05, 0.0, 0.0)
+    here = EndEffector(np.array([0.0495, 0.0, 0.2]), np.eye(3), J)
+    for safe, pushes in ((0.0, False), (0.001, True)):
+        c = PointCone(trunk, 50.0, safe=safe)
+        _, _, hi = rows(c, here)
+        assert c.values[0] == pytest.approx(0.0005)
+        assert bool(hi[0] < 0) == pushes
+    tilt = 0.1 - 0.0005  # the approach axis 0.5 mrad inside the 0.1 rad cone
+    R = np.array([[np.sin(tilt), 0.0, np.cos(tilt)], [0.0, 1.0, 0.0], [-np.cos(tilt), 0.0, np.sin(tilt)]])
+    for safe, pushes in ((0.0, False), (0.002, True)):
+        c = ApproachCone(0.1, 50.0, safe=safe)
+        _, _, hi = rows(c, EndEffector(np.zeros(3), R, J))
+        assert c.values[0] == pytest.approx(0.0005)
+        assert bool(hi[0] < 0) == pushes
 
 
 def test_signed_distances_are_exposed_with_labels(robot):

@@ -7,6 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
+from core.actions import WorldState
 from core.executor import region_of
 from core.run import run
 from core.scene import load_scene
@@ -14,19 +15,18 @@ from oracles import is_good_prefix
 
 pytestmark = pytest.mark.sim
 
-CASES = [("Fruit, then cup", "square"), ("Pens away", "circle")]
-"""At the default relax level. Known to fail, named in the issue notes: "Pens away" with square regions
-(the hold towards the box stalls on its point-cone), "Box of three" with circular ones (an object in
-the box is knocked over and cannot be picked again) and with square ones (it finishes, but a
-constraint reaches -1.4 mm and the approach cone -1.08 mrad); "Fruit, then cup" with circular ones
-finishes with its free-space cone at -0.65 mm under MuJoCo 4.0.1 but -1.03 mm under 4.1.0."""
+TITLES = ("Pens away", "Fruit, then cup", "Box of three")
+CASES = [(title, shape, "all") for title in TITLES for shape in ("square", "circle")]
+CASES += [("Box of three", "square", "place")]
+"""Every preset in both region shapes at the default relax level, and the fullest one at the thesis's
+level too (its exact hold to inter turns the gripper for the landing, :attr:`ActionSpec.turn_for_landing`)."""
 
 
-@pytest.mark.parametrize("title, shape", CASES)
-def test_tidy_presets_run_to_the_end(title, shape):
+@pytest.mark.parametrize("title, shape, relax", CASES)
+def test_tidy_presets_run_to_the_end(title, shape, relax):
     scene = load_scene("tidy", regions=shape)
     task = scene.task(title)
-    planning, res = run(scene, task.formula)
+    planning, res = run(scene, task.formula, relax=relax)
     assert res is not None and res.executed, res.failure if res is not None else planning.reason
     label = {loc.name: loc.label for loc in scene.locations}
     word = [{f"{o}.{label[loc]}" for o, loc in seen["placement"].items() if loc is not None} for seen in res.observed]
@@ -41,5 +41,11 @@ def test_tidy_presets_run_to_the_end(title, shape):
         assert len(inside) <= loc.capacity
         for a, b in itertools.combinations(inside, 2):
             assert np.linalg.norm(a[:2] - b[:2]) >= scene.object_size - 1e-3
+    # what the task never moved stays where it stood, within 1 cm (the held-object guard keeps the carry clear)
+    start = WorldState.initial(scene)
+    moved = {o for seen in res.observed for o, loc in seen["placement"].items() if loc != scene.initial_placement[o]}
+    for name, w in res.final_objects.items():
+        if name not in moved:
+            assert np.linalg.norm(np.asarray(w["position"]) - start.objects[name][:3, 3]) < 0.01, name
     worst = min(res.min_signed_distance.values())
     assert worst > -1e-3, res.min_signed_distance
