@@ -14,7 +14,9 @@ Targets (Fig. 3.5):
 * hold: the intermediate point ``inter`` of the scene;
 * relaxed hold: distance 0 to the horizontal target plane ``grasp_height`` above the region centre
   (where the held object touches the table), inside the region of interest;
-* post-place move: on the placed object's centre line, ``approach_height`` above its top.
+* post-place move: on the placed object's centre line, ``approach_height`` above its top, with the
+  rotation the place left (a relaxed hold rotates freely and may end tilted up to the line-cone's
+  angle; turning the gripper upright low beside the object swung the open fingers into it).
 
 Pose targets point the gripper down with the yaw that lines the fingers up with a face of the
 object for pre-move and move (of the four, the one whose open fingers keep clear of neighbouring
@@ -35,7 +37,7 @@ the distance-to-plane objective (eq. 4.24) and a region of interest of §5.4, bo
   the next relaxed hold places into; ``inter`` becomes a safe height crossed on the way, and the
   relaxed hold that follows starts inside its own region and goes straight down;
 * post-place move: like the post-grasp hold, straight up from the placed object to its exact pose's
-  height;
+  height, keeping the rotation the place left (:attr:`Relaxation.keep_tilt`);
 * pre-move and move stay exact: the move's centre line (eq. 4.12) must hold from its first step and
   the fingers must line up with a face before they reach the object (Table 5.1's "No" for the move;
   the pre-move is what the move needs). Grasp and place only open or close the fingers.
@@ -91,6 +93,8 @@ class Relaxation:
     keep_orientation: bool = False
     """Also hold the gripper pointing down with the yaw it starts with (eq. 4.1's rotation part), so
     that the free rotation does not tilt the gripper against the line-cone into a local minimum (ours)."""
+    keep_tilt: bool = False
+    """Hold the whole rotation the step starts with, tilt included (ours): see the post-place move."""
 
 
 @dataclass(frozen=True)
@@ -126,6 +130,7 @@ _RELAXED = _COMMON + (REGION,)
 _CARRY = _COMMON + (HELD_GUARD,)  # an object in the gripper: guard it along the whole carry
 _RELAXED_CARRY = _CARRY + (REGION,)
 _LIFT = Relaxation(PLANE_LIFT, REGION_COLUMN, keep_orientation=True)
+_LIFT_OFF = Relaxation(PLANE_LIFT, REGION_COLUMN, keep_orientation=True, keep_tilt=True)
 
 TABLE_4_1: dict[ActionKind, ActionSpec] = {
     ActionKind.PRE_MOVE: ActionSpec("pose", _COMMON, EXCLUDE_NONE, lateral_tolerance=5e-4),
@@ -139,7 +144,7 @@ TABLE_4_1: dict[ActionKind, ActionSpec] = {
     ActionKind.RELAXED_HOLD: ActionSpec("plane", _RELAXED_CARRY, EXCLUDE_HELD, relaxation=Relaxation(PLANE_TARGET, REGION_TARGET)),
     ActionKind.PLACE: ActionSpec(None),
     ActionKind.POST_PLACE_MOVE: ActionSpec("pose", _COMMON, EXCLUDE_ACTION_OBJECT,
-                                           relaxed=ActionSpec("plane", _RELAXED, EXCLUDE_ACTION_OBJECT, relaxation=_LIFT)),
+                                           relaxed=ActionSpec("plane", _RELAXED, EXCLUDE_ACTION_OBJECT, relaxation=_LIFT_OFF)),
 }
 """Table 4.1, with the relaxed column (:attr:`ActionSpec.relaxed`) beside it. The move excludes the
 approached object's cylinder (the end-effector must enter it) and the post-place move the placed
@@ -290,9 +295,9 @@ def pose_target(kind: ActionKind, obj: str, location: str, world: WorldState, sc
         return np.array([start.position[0], start.position[1], z]), keep
     if kind is ActionKind.HOLD:
         return np.array(world.regions.get("inter", spec.inter), dtype=float), keep
-    if kind is ActionKind.POST_PLACE_MOVE:
-        base, top = world.object_base(obj), world.object_top(obj)
-        return np.array([base[0], base[1], top[2] + spec.approach_height]), keep
+    if kind is ActionKind.POST_PLACE_MOVE:  # up off the placed object with the tilt the place left: straightening
+        base, top = world.object_base(obj), world.object_top(obj)  # the gripper there swung the open fingers into it
+        return np.array([base[0], base[1], top[2] + spec.approach_height]), start.rotation.copy()
     raise ValueError(f"{kind.title} has no pose target (Table 4.1)")
 
 

@@ -168,7 +168,8 @@ class MotionController:
             # already there (ours). The exact hold to inter turned to it first (turn_for_landing), so a
             # relaxed hold from there only keeps its yaw: a turn on the way down a flat cone stalled it.
             yaw = self._land_yaw if self._land_yaw is not None else A.ee_yaw(ee.rotation)
-            self.objective = PlaneDistanceObjective(self._plane(world, ee), rotation=pointing_down(yaw))
+            rotation = ee.rotation.copy() if spec.relaxation.keep_tilt else pointing_down(yaw)
+            self.objective = PlaneDistanceObjective(self._plane(world, ee), rotation=rotation)
         else:
             self.objective = PlaneDistanceObjective(self._plane(world, ee))
         n_rows = sum(c.n_rows for c in self.constraints)

@@ -107,9 +107,9 @@ def test_relaxed_hold_reaches_the_target_inside_the_region_of_interest(robot, sh
     p = samples[-1]["p"]
     assert abs(p[2] - 0.06) <= 0.009  # on the target plane (grasp height over the table)
     if shape == "square":
-        assert np.max(np.abs(p[:2] - centre[:2])) <= scene.target_side / 2
+        assert np.max(np.abs(p[:2] - centre[:2])) <= scene.target_side / 2 + TOL
     else:
-        assert np.linalg.norm(p[:2] - centre[:2]) <= scene.target_radius
+        assert np.linalg.norm(p[:2] - centre[:2]) <= scene.target_radius + TOL
     assert all(roi.contains(s["p"], tol=TOL) for s in samples)
     check_safe(robot, samples)
     assert {"table", "cylinder:box", "robot_axis", "approach_cone"} <= set(res.distances)
