@@ -272,6 +272,19 @@ def test_random_tasks_are_co_safe_and_plan_with_the_drawn_number_of_transfers(sc
     assert len(seen) >= 2
 
 
+def test_the_transfers_a_run_will_ask_for_are_known_before_its_task_is_drawn():
+    """The engines start long runs first by :meth:`CampaignSpec.expected_transfers`: it must be the number
+    of transfers of the plan of the task that run then draws (checked by planning that task)."""
+    spec = CampaignSpec((SCENES_DIR / "assistive.toml").read_text(), "assistive", seed=3, shuffle=True,
+                        shapes=("square", "circle"), random=RandomTasks(3, 1, 4))
+    counts = []
+    for i in range(8):
+        setup = spec.setup(i)
+        counts.append(spec.expected_transfers(i))
+        assert counts[-1] == setup.wanted_transfers == len(plan_task(setup.scene, setup.formula).plan.transfers)
+    assert len(set(counts)) >= 2
+
+
 @pytest.mark.parametrize(
     "k, n, expected",  # Newcombe (1998), Table I: Wilson score intervals without continuity correction
     [(81, 263, (0.2553, 0.3662)), (15, 148, (0.0624, 0.1605)), (0, 20, (0.0, 0.1611)), (1, 29, (0.0061, 0.1718))],

@@ -5,11 +5,14 @@ from __future__ import annotations
 import importlib
 import sys
 
+from core.solver_output import without_solver_chatter
+
 BENCHES = {
     "planner": "automaton sizes, explored product nodes and planning time for thesis tasks 1-4",
     "constraints": "point-cone vs four-plane constraint cost and one full relaxed-hold control step",
     "execution": "thesis task 2 in MuJoCo: simulated vs wall-clock seconds",
     "replan": "the task loop's replanning step: observed state -> new plan (disturbances, random states)",
+    "shared_execution": "the tidy scene's shared-region presets in MuJoCo: gaps, tilt, pushes, worst constraint",
     "campaign": "campaign throughput with 1 and 2 local workers (runs per minute, speed-up)",
 }
 
@@ -22,7 +25,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  {name:12s} {what}", file=sys.stderr)
         return 2
     module = importlib.import_module(f"core.bench.{argv[0]}")
-    return int(module.main(argv[1:]) or 0)
+    with without_solver_chatter():  # OSQP's "Polishing not needed" lines (core.solver_output)
+        return int(module.main(argv[1:]) or 0)
 
 
 if __name__ == "__main__":

@@ -34,7 +34,8 @@ def run_campaign(spec: CampaignSpec, out: Path, runs: int, engine, progress: boo
     check_campaign(out, spec.identity())
     results = ResultsFile(out)
     results.load()
-    todo = [i for i in range(runs) if i not in results.rows]
+    # longest first (longest-processing-time scheduling): the rows do not depend on the order they run in
+    todo = sorted((i for i in range(runs) if i not in results.rows), key=spec.expected_transfers, reverse=True)
     done = results.ordered(runs)
     bar = Progress(runs, len(done), sum(succeeded(r) for r in done)) if progress else None
     t0, started = time.perf_counter(), datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M:%S")

@@ -85,6 +85,15 @@ class CampaignSpec:
             out.append(Disturbance(round(t, 3), obj, free[int(rng.integers(len(free)))]))
         return tuple(sorted(out, key=lambda d: d.time))
 
+    def expected_transfers(self, index: int) -> int:
+        """How many transfers run ``index``'s task asks for, without drawing the task (the first number
+        its task stream draws, :func:`core.campaign.tasks.random_task`); 1 for a tasks-file line. Run
+        length grows with it, so the engines start the long runs first (fewer idle workers at the end)."""
+        if self.tasks is not None or self.random is None:
+            return 1
+        r = self.random
+        return int(self.rngs(index)[TASK_STREAM].integers(r.min_transfers, r.max_transfers + 1))
+
     def setup(self, index: int) -> RunSetup:
         """The varied scene, variant and formula of run ``index`` (deterministic)."""
         base = self.base_scene
