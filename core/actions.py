@@ -36,11 +36,19 @@ the distance-to-plane objective (eq. 4.24) and a region of interest of §5.4, bo
   abstraction), inside a cone trunk whose disk on that plane lies *ahead*, above the destination
   the next relaxed hold places into; ``inter`` becomes a safe height crossed on the way, and the
   relaxed hold that follows starts inside its own region and goes straight down;
-* post-place move: like the post-grasp hold, straight up from the placed object to its exact pose's
-  height, keeping the rotation the place left (:attr:`Relaxation.keep_tilt`);
+* post-place move: straight up from the placed object in a column like the post-grasp hold's, but
+  only to the *clear* height: ``clear_margin`` above the cut plane of the object cylinders W(c_j)
+  (eq. 4.10, ``object_cut_height`` above the object's base), where no object cylinder can hold the
+  end-effector back — never above the exact pose's height — keeping the rotation the place left
+  (:attr:`Relaxation.keep_tilt`). The exact pre-move that follows rises the rest of the way to its
+  approach pose while the base joint turns (at its velocity limit: the turn, not the rise, is what
+  the pre-move costs, ``python -m core.bench execution``);
 * pre-move and move stay exact: the move's centre line (eq. 4.12) must hold from its first step and
   the fingers must line up with a face before they reach the object (Table 5.1's "No" for the move;
-  the pre-move is what the move needs). Grasp and place only open or close the fingers.
+  the pre-move is what the move needs). A relaxed pre-move would also buy no time: the exact one
+  already takes within 4% of its joint floor (the base joint turns at its velocity limit, 96 of the
+  100 s of the pre-moves of ``python -m core.bench execution``). Grasp and place only open or close
+  the fingers.
 
 Every relaxed step keeps all the constraints of its exact row and adds its region.
 """
@@ -54,6 +62,7 @@ import numpy as np
 
 from core.geometry import Plane
 from core.packing import initial_layout
+from core.params import ConstraintParams
 from core.robot import EndEffector, pointing_down
 from core.steps import ActionKind
 
@@ -77,6 +86,7 @@ RELAX_LEVELS = ("place", "all")
 # target planes of relaxed steps
 PLANE_TARGET = "target"  # grasp_height above the region centre (the held object touches the table)
 PLANE_LIFT = "lift"  # through the exact step's pose target, horizontal
+PLANE_CLEAR = "clear"  # clear_margin above the object cylinders' cut plane, at most PLANE_LIFT's height
 PLANE_SAFE = "safe"  # the height of the intermediate location inter
 # regions of interest of relaxed steps
 REGION_TARGET = "target"  # the relaxed target square (pyramid trunk) or disk (cone trunk) of §6.3.1
@@ -130,7 +140,7 @@ _RELAXED = _COMMON + (REGION,)
 _CARRY = _COMMON + (HELD_GUARD,)  # an object in the gripper: guard it along the whole carry
 _RELAXED_CARRY = _CARRY + (REGION,)
 _LIFT = Relaxation(PLANE_LIFT, REGION_COLUMN, keep_orientation=True)
-_LIFT_OFF = Relaxation(PLANE_LIFT, REGION_COLUMN, keep_orientation=True, keep_tilt=True)
+_LIFT_OFF = Relaxation(PLANE_CLEAR, REGION_COLUMN, keep_orientation=True, keep_tilt=True)
 
 TABLE_4_1: dict[ActionKind, ActionSpec] = {
     ActionKind.PRE_MOVE: ActionSpec("pose", _COMMON, EXCLUDE_NONE, lateral_tolerance=5e-4),
@@ -308,17 +318,24 @@ def target_plane(location: str, world: WorldState, scene) -> Plane:
 
 
 def relaxed_plane(relaxation: Relaxation, action, world: WorldState, scene, ee: EndEffector,
-                  start: EndEffector) -> Plane:
+                  start: EndEffector, constraint_params: ConstraintParams | None = None) -> Plane:
     """The horizontal target plane of a relaxed step, its normal pointing to the side the step starts on.
 
     ``target``: :func:`target_plane`; ``lift``: through the exact step's pose target (eq. 4.24 with
-    the height of Table 4.1's pose); ``safe``: at the height of the intermediate location.
+    the height of Table 4.1's pose); ``clear``: ``clear_margin`` above the cut plane of the object
+    cylinders (eq. 4.10: ``object_cut_height`` above the base of the object the step leaves, which
+    lies ``approach_height + l`` below the exact pose), at most the exact pose's height; ``safe``: at
+    the height of the intermediate location.
     """
     rule = relaxation.plane
     if rule == PLANE_TARGET:
         return target_plane(action.location, world, scene)
-    if rule == PLANE_LIFT:
+    if rule in (PLANE_LIFT, PLANE_CLEAR):
         height = float(pose_target(action.kind, action.object, action.location, world, scene, ee, start)[0][2])
+        if rule == PLANE_CLEAR:
+            cp = constraint_params or ConstraintParams()
+            base = height - scene.robot.approach_height - world.object_size
+            height = min(height, base + cp.object_cut_height + cp.clear_margin)
     elif rule == PLANE_SAFE:
         height = float(np.asarray(world.regions.get("inter", scene.robot.inter), dtype=float)[2])
     else:

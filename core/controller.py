@@ -251,7 +251,7 @@ class MotionController:
         return []
 
     def _plane(self, world: WorldState, ee):
-        return relaxed_plane(self.spec.relaxation, self.action, world, self.scene, ee, self._start)
+        return relaxed_plane(self.spec.relaxation, self.action, world, self.scene, ee, self._start, self.cp)
 
     def _region(self, action, ee, world) -> list:
         """The region of interest of a relaxed step (§5.4), set up from ``ee`` (eqs. 4.13-4.15), and its

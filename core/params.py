@@ -45,6 +45,9 @@ class ConstraintParams:
     region_margin: float = 1e-3
     # radius (m) of the vertical column a relaxed post-grasp hold or post-place move rises in (ours)
     column_radius: float = 0.025
+    # how far (m) above the object cylinders' cut plane a relaxed post-place move ends (ours; 0.01 let the exact
+    # pre-move that follows overshoot the line-cone by 1.7 mrad on its way up)
+    clear_margin: float = 0.02
     # the relaxed hold heads straight for the destination only if that way keeps this far (m) outside W(l_z)
     # (ours; 0.05 let a campaign's hold from cool to heat, passing 0.2 m from the axis, stall against it)
     ahead_clearance: float = 0.08

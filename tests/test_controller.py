@@ -152,7 +152,8 @@ def test_a_whole_transfer_runs_through_table_4_1(robot):
             world.objects["cup"][2, 3] = world.object_size / 2  # released onto the table
     placed = world.objects["cup"][:3, 3]
     assert np.linalg.norm(placed[:2] - [0.05, 0.42]) <= scene.target_radius
-    assert samples[-1]["p"][2] == pytest.approx(0.08 + 0.12, abs=0.009)
+    # the post-place move, relaxed at the default level all, ends clear of the object cylinders' cut plane
+    assert samples[-1]["p"][2] == pytest.approx(ctrl.cp.object_cut_height + ctrl.cp.clear_margin, abs=0.009)
 
 
 def test_the_controller_follows_a_region_that_moves(robot):
@@ -266,6 +267,34 @@ def test_relaxed_lift_rises_in_its_column_to_the_exact_height(robot):
         assert roi.side_distance(s["p"]) >= -TOL
         assert np.linalg.norm(s["p"][:2] - src[:2]) <= ctrl.cp.column_radius + TOL
     assert float(samples[-1]["approach"] @ DOWN) > np.cos(0.02)
+
+
+def test_relaxed_post_place_move_rises_in_its_column_to_the_clear_height(robot):
+    """Post-place move at level all: straight up from the placed object, inside a vertical column, to
+    the plane clear_margin above the object cylinders' cut plane (eq. 4.10, measured from the placed
+    object's base), below the exact pose's height; every object cylinder is then below it."""
+    scene = small_scene()
+    world = WorldState.initial(scene)
+    src = world.region("src")
+    place = ik(robot, src + [0, 0, scene.robot.grasp_height], pointing_down(0.0), HOME)
+    ctrl = MotionController(scene, robot, params=ControllerParams(relax="all"))
+    q, res, samples = run(ctrl, ExecutedAction(ActionKind.POST_PLACE_MOVE, "cup", "src"), place, world)
+    assert res.status == "converged", res.message
+    check_safe(robot, samples)
+    roi = ctrl.region_of_interest
+    assert isinstance(roi, ConeTrunk) and roi.tan_phi == 0.0
+    clear_z = world.object_base("cup")[2] + ctrl.cp.object_cut_height + ctrl.cp.clear_margin
+    assert clear_z < world.object_top("cup")[2] + scene.robot.approach_height  # lower than the exact pose
+    assert abs(samples[-1]["p"][2] - clear_z) <= ctrl.params.error_norm + 1e-9
+    for s in samples:
+        assert roi.side_distance(s["p"]) >= -TOL
+        assert np.linalg.norm(s["p"][:2] - src[:2]) <= ctrl.cp.column_radius + TOL
+    assert float(samples[-1]["approach"] @ DOWN) > np.cos(0.02)
+    # the exact row stays as it was at level place (the thesis): up to the approach pose
+    exact = MotionController(scene, robot, params=ControllerParams(relax="place"))
+    q, res, samples = run(exact, ExecutedAction(ActionKind.POST_PLACE_MOVE, "cup", "src"), place, world)
+    assert res.status == "converged" and exact.region_of_interest is None
+    assert samples[-1]["p"][2] == pytest.approx(world.object_top("cup")[2] + scene.robot.approach_height, abs=0.009)
 
 
 def test_bad_input_gets_a_clear_message(robot):

@@ -158,3 +158,16 @@ def test_every_relaxed_step_stays_inside_its_region_of_interest(run):
         assert side.min() >= DISTANCE_FLOOR, f"{actions[index]}: the path leaves its region by {-side.min() * 1000:.1f} mm"
         end = roi.target_plane.distance(path[-1])
         assert end <= 0.02, f"{actions[index]}: ended {end * 1000:.0f} mm from its target plane"
+
+
+def test_the_time_per_action_kind_adds_up_and_respects_the_joint_floor(run):
+    """The execution benchmark's breakdown (core.bench.execution.action_seconds): the seconds of the
+    action kinds add up to the run's simulated time, and no kind is faster than its joint floor (the
+    joint displacements over the velocity limits of the robot model), which the arm cannot beat."""
+    from core.bench.execution import action_seconds
+
+    per = action_seconds(run.result, run.executor.controller.robot.velocity_limit)
+    assert set(per) == {a.kind.value for a in run.planning.plan.actions}
+    assert sum(v["seconds"] for v in per.values()) == pytest.approx(run.result.sim_seconds, abs=1e-6)
+    for kind, v in per.items():
+        assert 0.0 <= v["joint_floor"] <= v["seconds"] + 0.02, f"{kind}: {v}"

@@ -7,6 +7,13 @@ real-time factor. Per level, the simulated seconds summed over the tasks and sha
 of level ``all`` to level ``place`` (goal: at most 0.70, with every run at least 10x faster than
 real time). Medians over the runs; the machine is shared, so expect noise in the wall times (the
 simulated times are deterministic). ``--json`` prints ``{"runs": [...], "levels": {...}, "ratio"}``.
+
+Where the time goes, per action kind and level (``actions`` in each run and level of the JSON, a
+table in the text): the simulated seconds of the actions of that kind, and their *joint floor*: for
+each action, the largest joint displacement over that joint's velocity limit, max_j |q_j(end) -
+q_j(start)| / qdot_max,j — no controller moves the arm from where the action starts to where it ends
+in less time. An action near its floor can only get faster by moving less (or at the same time as
+another action), not by a looser objective.
 """
 
 from __future__ import annotations
@@ -15,6 +22,8 @@ import argparse
 import json
 import statistics
 import time
+
+import numpy as np
 
 from core.actions import RELAX_LEVELS
 from core.controller import MotionController
@@ -30,8 +39,35 @@ GOAL = 10.0
 RATIO_GOAL = 0.70
 
 
+def action_seconds(result, velocity_limit: np.ndarray) -> dict[str, dict[str, float | None]]:
+    """Per action kind: simulated seconds and joint floor (None without a trace) of a run's actions."""
+    out: dict[str, dict[str, float | None]] = {}
+    trace = result.trace
+    q = trace.arrays["q"] if trace is not None and len(trace) else None
+    for rec in result.records:
+        row = out.setdefault(rec.action.kind.value, {"seconds": 0.0, "joint_floor": 0.0 if q is not None else None})
+        row["seconds"] += (rec.end if rec.end is not None else result.sim_seconds) - rec.start
+        if q is not None:
+            start, stop = trace.action_span(rec.index)
+            if stop > start:
+                end = q[stop] if stop < len(q) else q[stop - 1]
+                row["joint_floor"] += float(np.max(np.abs(end - q[start]) / velocity_limit))
+    return out
+
+
+def _sum_actions(rows) -> dict[str, dict[str, float | None]]:
+    out: dict[str, dict[str, float | None]] = {}
+    for r in rows:
+        for kind, v in r["actions"].items():
+            acc = out.setdefault(kind, {"seconds": 0.0, "joint_floor": 0.0})
+            acc["seconds"] += v["seconds"]
+            acc["joint_floor"] = None if acc["joint_floor"] is None or v["joint_floor"] is None else acc["joint_floor"] + v["joint_floor"]
+    return out
+
+
 def measure(task: int = 2, regions: str = "square", runs: int = 3, record: bool = True, relax: str = ControllerParams.relax) -> dict:
-    """Run thesis task ``task`` ``runs`` times at relax level ``relax``; medians of simulated and wall seconds."""
+    """Run thesis task ``task`` ``runs`` times at relax level ``relax``; medians of simulated and wall seconds,
+    and where the last run's time went (:func:`action_seconds`)."""
     scene = load_scene("assistive", regions=regions)
     result = plan_task(scene, TASKS[task])
     if result.plan is None:
@@ -48,6 +84,7 @@ def measure(task: int = 2, regions: str = "square", runs: int = 3, record: bool 
         sims.append(res.sim_seconds)
         if not res.executed:
             raise RuntimeError(f"task {task} ({regions}, relax {relax}) did not run to the end: {res.failure}")
+    actions = action_seconds(res, ctrl.robot.velocity_limit)
     sim, wall = statistics.median(sims), statistics.median(walls)
     return {
         "task": task,
@@ -60,6 +97,7 @@ def measure(task: int = 2, regions: str = "square", runs: int = 3, record: bool 
         "realtime_factor": sim / wall,
         "wall_seconds_all": walls,
         "goal": GOAL,
+        "actions": actions,
     }
 
 
@@ -71,7 +109,8 @@ def compare(tasks, shapes, levels, runs: int = 3, record: bool = True) -> dict:
     out = {
         "runs": rows,
         "levels": {level: {"sim_seconds": sums[level], "wall_seconds": walls[level], "realtime_factor": sums[level] / walls[level],
-                           "min_realtime_factor": min(r["realtime_factor"] for r in rows if r["relax"] == level)}
+                           "min_realtime_factor": min(r["realtime_factor"] for r in rows if r["relax"] == level),
+                           "actions": _sum_actions([r for r in rows if r["relax"] == level])}
                    for level in levels},
         "ratio": sums["all"] / sums["place"] if {"all", "place"} <= set(levels) else None,
         "ratio_goal": RATIO_GOAL,
@@ -118,6 +157,13 @@ def main(argv: list[str] | None = None) -> int:
           + (f"{r['ratio']:11.2f}" if r["ratio"] is not None else ""))
     slowest = min(v["min_realtime_factor"] for v in r["levels"].values())
     print(f"slowest run {slowest:.1f}x real time ({'meets' if slowest >= GOAL else 'misses'} the {GOAL:.0f}x goal)")
+    print("where the time goes (simulated seconds per action kind, summed; joint floor: what the joint velocity limits allow)")
+    kinds = [k for k in r["levels"][levels[0]]["actions"]]
+    print(f"{'action':18s}" + "".join(f"{lvl + ' s':>10s}{'floor':>8s}" for lvl in levels))
+    for kind in kinds:
+        cells = [r["levels"][lvl]["actions"].get(kind, {"seconds": 0.0, "joint_floor": None}) for lvl in levels]
+        print(f"{kind:18s}" + "".join(f"{c['seconds']:10.1f}" + (f"{c['joint_floor']:8.1f}" if c["joint_floor"] is not None else f"{'-':>8s}")
+                                      for c in cells))
     if r["ratio"] is not None:
         print(f"all / place = {r['ratio']:.2f} ({'meets' if r['ratio'] <= RATIO_GOAL else 'misses'} the {RATIO_GOAL:.2f} goal); "
               f"default level: {r['default']}")
