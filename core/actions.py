@@ -34,8 +34,12 @@ the distance-to-plane objective (eq. 4.24) and a region of interest of §5.4, bo
   straight up, as in the exact step, but ends as soon as it is clear;
 * hold: the plane at the height of ``inter`` (§3.3.2: the intermediate location stays in the
   abstraction), inside a cone trunk whose disk on that plane lies *ahead*, above the destination
-  the next relaxed hold places into; ``inter`` becomes a safe height crossed on the way, and the
-  relaxed hold that follows starts inside its own region and goes straight down;
+  the next relaxed hold places into; ``inter`` becomes a safe height crossed on the way. Into a
+  region that holds objects, and into any square one, the relaxed hold that follows starts inside
+  its own region and goes straight down; into an empty circular region the disk is widened by
+  ``ConstraintParams.ahead_lean`` times the height still to go down, so the relaxed hold goes down
+  its leaning cone trunk (the thesis's, set up from where the hold ends) while the base joint still
+  turns;
 * post-place move: straight up from the placed object in a column like the post-grasp hold's, but
   only to the *clear* height: ``clear_margin`` above the cut plane of the object cylinders W(c_j)
   (eq. 4.10, ``object_cut_height`` above the object's base), where no object cylinder can hold the

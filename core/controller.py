@@ -295,7 +295,10 @@ class MotionController:
     def _ahead(self, ee, world: WorldState) -> tuple[np.ndarray, float] | None:
         """Centre and radius of the disk a relaxed hold heads for: above the place the next relaxed hold
         goes down into (the region's target disk, or the free disk of :meth:`_landing` when the region
-        holds objects); None when there is no such place, when the region is full, or when the straight
+        holds objects). An empty region's disk is widened by ``ahead_lean`` times the height the
+        relaxed hold goes down, so the hold ends that much short of the destination and the relaxed
+        hold covers the rest on its way down (its trunk, eqs. 4.13-4.15, leans at about ``ahead_lean``)
+        while the base joint still turns, instead of turning first and then going straight down. None when there is no such place, when the region is full, or when the straight
         way there passes the robot's axis cylinder W(l_z) closer than ``ahead_clearance``: sliding round
         the cylinder towards a disk is a local minimum, and the exact hold to the intermediate location
         (§3.3.2) is the way round."""
@@ -307,9 +310,12 @@ class MotionController:
             spot = self._landing(loc, ee, world)
         except RegionFull:
             return None  # the relaxed hold will say so, from the exact hold's intermediate location
-        if spot is None:
+        if spot is None:  # the target disk, widened by the lean: the relaxed hold then goes down and on together
             self._land_yaw = None
             goal, radius = world.region(loc), min(self.scene.target_radius_of(loc), self.scene.target_side_of(loc) / 2.0)
+            safe = float(np.asarray(world.regions.get("inter", self.scene.robot.inter), dtype=float)[2])
+            drop = max(safe - float(A.target_plane(loc, world, self.scene).offset), 0.0)
+            radius += dict(self.cp.ahead_lean)[self.scene.region_shape] * drop
         else:  # half the free disk: the relaxed hold then starts well inside its own cone and goes straight down
             goal, radius = spot.center, spot.radius / 2.0
         goal = goal + self._grasp_offset(ee, world)
