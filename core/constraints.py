@@ -513,21 +513,48 @@ class JointBox:
     """W(qdot) as one box: :class:`JointPositionLimits` intersected with :class:`JointVelocityLimits`.
 
     The same bounds as starting from an unbounded box and tightening it with each limit in turn,
-    max(k (q_min' - q) / T, -qdot_max) <= qdot <= min(k (q_max' - q) / T, qdot_max), in four numpy calls
-    (it runs every control period).
+    max(k (q_min' - q) / T, -qdot_max) <= qdot <= min(k (q_max' - q) / T, qdot_max), optionally
+    intersected with the acceleration bound |qdot - qdot_prev| <= dv (ours, see
+    :class:`core.params.ControllerParams`). In plain floats: six joints, every control period (a numpy
+    call costs about as much as the whole loop).
     """
 
     name = "W(q) & W(qdot)"
 
     def __init__(self, position: JointPositionLimits, velocity: JointVelocityLimits):
         self.position, self.velocity = position, velocity
-        self._scaled = np.zeros(len(position.lower))
+        self._joints = list(zip(position._rates.tolist(), position._rate_lower.tolist(), position._rate_upper.tolist(),
+                                velocity._minus.tolist(), velocity.limit.tolist()))
 
-    def write(self, q, lower, upper):
-        """Overwrite ``lower`` and ``upper`` with the box at ``q``."""
-        p, v, rq = self.position, self.velocity, self._scaled
-        np.multiply(q, p._rates, out=rq)
-        np.subtract(p._rate_lower, rq, out=lower)
-        np.maximum(lower, v._minus, out=lower)
-        np.subtract(p._rate_upper, rq, out=upper)
-        np.minimum(upper, v.limit, out=upper)
+    def write(self, q, lower, upper, previous=None, dv: float | None = None):
+        """Overwrite ``lower`` and ``upper`` with the box at ``q``; with ``previous`` and ``dv``, also
+        lower = max(lower, min(previous - dv, upper)), then upper = min(upper, max(previous + dv, lower))."""
+        lo, hi = [], []  # comparisons, not min()/max(): a builtin call costs more than the arithmetic
+        if dv is None:
+            for qi, (k, a, b, vmin, vmax) in zip(q.tolist(), self._joints):
+                kq = k * qi
+                l, h = a - kq, b - kq
+                lo.append(l if l > vmin else vmin)
+                hi.append(h if h < vmax else vmax)
+        else:
+            for qi, pi, (k, a, b, vmin, vmax) in zip(q.tolist(), previous.tolist(), self._joints):
+                kq = k * qi
+                l, h = a - kq, b - kq
+                if l < vmin:
+                    l = vmin
+                if h > vmax:
+                    h = vmax
+                t = pi - dv  # l = max(l, min(previous - dv, h))
+                if t > h:
+                    t = h
+                if t > l:
+                    l = t
+                t = pi + dv  # h = min(h, max(previous + dv, l))
+                if t < l:
+                    t = l
+                if t < h:
+                    h = t
+                lo.append(l)
+                hi.append(h)
+        lower[:] = lo
+        upper[:] = hi

@@ -208,7 +208,8 @@ class MotionController:
         # per-step constants as arrays: numpy takes a Python float argument at a cost (~0.3 us a call)
         p = self.params
         self._gain = np.full(6, float(p.gain))
-        self._widened = [None if w is None else np.full(6, w * p.max_acceleration * p.period) for w in ACCELERATION_WIDENING]
+        self._widened_dv = [None if w is None else w * p.max_acceleration * p.period for w in ACCELERATION_WIDENING]
+        self._widened = [None if dv is None else np.full(6, dv) for dv in self._widened_dv]
 
     def _pose_target(self, world: WorldState, ee) -> tuple[np.ndarray, np.ndarray]:
         """Table 4.1's pose target (:func:`core.actions.pose_target`), turned to the landing yaw when
@@ -519,9 +520,15 @@ class MotionController:
         for c, G, lo, hi in self._views:
             c.rows(ee, G, lo, hi)
         np.dot(self._twist, ee.jacobian, out=qp.W)
-        self._joint_box(q)
-        if p.max_acceleration:
+        if p.max_acceleration and self._box is not None:
             # cannot slow down in time within the bound: widen it step by step, last drop it (this step only)
+            for dv in self._widened_dv:  # max_acceleration * T times each ACCELERATION_WIDENING factor
+                self._box.write(q, qp.box_lo, qp.box_hi, self._qdot_prev, dv)  # W(q), W(qdot) and the bound
+                res = qp.solve()
+                if res.status == "solved":
+                    break
+        elif p.max_acceleration:
+            self._joint_box(q)
             lo, hi, t = qp.box_lo, qp.box_hi, self._tmp6
             prev = self._qdot_prev
             for dv in self._widened:  # max_acceleration * T times each ACCELERATION_WIDENING factor, as arrays
@@ -537,6 +544,7 @@ class MotionController:
                     break
                 self._joint_box(q)  # the box again for the next, wider try
         else:
+            self._joint_box(q)
             res = qp.solve()
         self.steps += 1
         e = err.tolist()

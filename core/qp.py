@@ -15,6 +15,7 @@ before the solver sees them; :attr:`ControlQP.relaxed_rows` counts them per solv
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,6 +107,13 @@ class ControlQP:
         self._row_minus_big = -self._row_big
         self._finite_lo = np.zeros(n_rows, dtype=bool)
         self._finite_hi = np.zeros(n_rows, dtype=bool)
+        # the bounds OSQP is handed (:meth:`_osqp_bounds`) and what finding the redundant rows needs
+        self._osqp_lu = np.zeros((2, n + n_rows))
+        self._osqp_l, self._osqp_u = self._osqp_lu[0], self._osqp_lu[1]
+        self._osqp_l_rows, self._osqp_u_rows = self._osqp_l[n:], self._osqp_u[n:]
+        self._box_mid, self._half, self._radius = np.zeros(n), np.full(n, 0.5), np.zeros(1)
+        self._at_mid, self._reach = np.zeros(n_rows), np.zeros(n_rows)
+        self._redundant, self._redundant_lo = np.zeros(n_rows, dtype=bool), np.zeros(n_rows, dtype=bool)
 
     # ---- assembly ------------------------------------------------------------------------------
     def _sanitise(self) -> None:
@@ -146,6 +154,47 @@ class ControlQP:
             return self._solve_osqp()
         return self._solve_daqp()
 
+    def _osqp_bounds(self) -> None:
+        """The bounds OSQP is handed: those of the QP, except that a row the box alone keeps is unbounded.
+
+        Row i is redundant given the box lo <= qdot <= hi when the largest W_i qdot over the box is at
+        most upper_i (likewise the smallest and lower_i): the feasible set, hence the solution, is the
+        same with or without it. With unit rows (:meth:`_sanitise`) that largest value is at most
+        W_i c + ||r|| (c the box's centre, r its half-widths; Cauchy-Schwarz), the bound used here: a
+        handful of vector operations. OSQP gives an unbounded row the least rho (its ADMM penalty), so
+        its iterations no longer bounce on rows that cannot bind. The acceleration bound makes the box
+        small (max_acceleration T about the last command), so most rows are redundant at most steps:
+        on the recorded relaxed holds of ``python -m core.bench constraints`` 4 of 15 rows remained
+        (median, square target) and 2 of 12 (circle), and the median ADMM iterations fell from 40 to
+        25 and from 55 to 25 (OSQP's solve from about 23 to 16 us and from 30 to 16 us), with the same
+        polished solutions (within 1e-12 of DAQP's where the active set is clear, as before). The exact
+        largest value, W_i c + |W_i| r, dropped the same rows there. Rows handed to OSQP as ``BIG`` are
+        bounded like any other in ``violation`` and for DAQP, which see the QP's own bounds.
+        """
+        self._osqp_lu[:] = self._lu
+        if not self.m:
+            return
+        lo, hi, c, reach, redundant = self.box_lo, self.box_hi, self._box_mid, self._reach, self._redundant
+        np.add(lo, hi, out=c)
+        np.multiply(c, self._half, out=c)
+        np.dot(self.W, c, out=self._at_mid)
+        self._radius[0] = 0.5 * math.dist(lo.tolist(), hi.tolist())  # ||r||
+        np.add(self._at_mid, self._radius, out=reach)  # at least the largest W_i qdot over the box
+        np.less_equal(reach, self.upper, out=redundant)
+        np.copyto(self._osqp_u_rows, self._row_big, where=redundant)
+        if np.count_nonzero(self._finite_lo):  # rows with a lower bound (equalities): the smallest over the box
+            np.subtract(self._at_mid, self._radius, out=reach)
+            np.greater_equal(reach, self.lower, out=self._redundant_lo)
+            np.copyto(self._osqp_l_rows, self._row_minus_big, where=self._redundant_lo)
+            np.logical_and(redundant, self._redundant_lo, out=redundant)
+        else:
+            pass  # no finite lower bound: a row with a redundant upper bound is unbounded
+
+    @property
+    def redundant_rows(self) -> int:
+        """Rows handed to OSQP unbounded at the last solve (:meth:`_osqp_bounds`)."""
+        return int(np.count_nonzero(self._redundant))
+
     # ---- OSQP ----------------------------------------------------------------------------------
     def _setup_osqp(self) -> None:
         import osqp
@@ -158,7 +207,8 @@ class ControlQP:
         A = sp.csc_matrix((self._Aall.ravel(order="F"), r, np.arange(0, n * (n + m) + 1, n + m)), shape=(n + m, n))
         self._osqp = osqp.OSQP()
         # polishing starts off and follows the active set from the first solve on (see _polish_next)
-        self._osqp.setup(P, self.g.copy(), A, self._l.copy(), self._u.copy(), **{**OSQP_SETTINGS, "polishing": False})
+        self._osqp_bounds()
+        self._osqp.setup(P, self.g.copy(), A, self._osqp_l.copy(), self._osqp_u.copy(), **{**OSQP_SETTINGS, "polishing": False})
         self._polishing = False
         # the compiled solver behind the wrapper: updating it directly skips the wrapper's copies
         self._core = getattr(self._osqp, "_solver", None)
@@ -182,14 +232,16 @@ class ControlQP:
             Px, Ax = self._Px, self._Ax
             np.take(self.H, self._triu_flat, out=Px)
             self._Ax_columns[:] = self._A_columns
+            self._osqp_bounds()
             if self._core is not None:
-                self._update_vec(self.g, self._l, self._u)  # q, l, u
+                self._update_vec(self.g, self._osqp_l, self._osqp_u)  # q, l, u
                 self._update_mat(Px, None, Ax, None)  # P_x, P_i, A_x, A_i: values only, same pattern
             else:
-                self._osqp.update(Px=Px, q=self.g, Ax=Ax, l=self._l, u=self._u)
-        info, x, y = self._run_osqp()
-        self._polish_next(y)
+                self._osqp.update(Px=Px, q=self.g, Ax=Ax, l=self._osqp_l, u=self._osqp_u)
+        info, sol = self._run_osqp()
+        x = sol.x
         status = info.status_val
+        self._polish_next(info, sol)
         if status == 1 or status == 2 or (status == 7 and self.violation(x) <= ACCEPT_VIOLATION):
             return QPResult(x, "solved", SOLVED_NOTES[status], info.iter)  # x: the wrapper's own copy
         if status in (3, 4):
@@ -206,19 +258,25 @@ class ControlQP:
     def _run_osqp(self):
         if self._core is not None:
             self._core_solve()
-            sol = self._core.solution  # each attribute access builds a new wrapper: read once
-            return self._core.info, sol.x, sol.y
+            return self._core.info, self._core.solution  # each access builds a new wrapper: read once
         res = self._osqp.solve(raise_error=False)
-        return res.info, res.x, res.y
+        return res.info, res  # with .x and .y
 
-    def _polish_next(self, y: np.ndarray) -> None:
+    def _polish_next(self, info, sol) -> None:
         """Polish the next solve only if this one had an active constraint (a nonzero dual).
+
+        A solve polished with success had one (its polished dual is that of the active set): polishing
+        stays on without reading the dual back (``status_polish`` is 1 only then; OSQP leaves it as it
+        was on a solve it did not polish).
 
         OSQP 1.x prints "Polishing not needed - no active set detected" on every solve whose optimum
         has no active constraint, whatever ``verbose`` says (osqp/osqp#785); polishing such a
         solve does nothing anyway. The few lines left (OSQP guesses the active set on its scaled
         data) are dropped by :mod:`core.solver_output` in the CLIs and the studio. Consecutive control steps share their active set almost always.
         """
+        if self._polishing and info.status_val == 1 and info.status_polish == 1:
+            return
+        y = sol.y
         active = y is not None and float(np.dot(y, y)) > 1e-18  # a nonzero dual: ||y|| > 1e-9
         if active != self._polishing:
             self._polishing = active
