@@ -15,7 +15,6 @@ before the solver sees them; :attr:`ControlQP.relaxed_rows` counts them per solv
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -111,8 +110,9 @@ class ControlQP:
         self._osqp_lu = np.zeros((2, n + n_rows))
         self._osqp_l, self._osqp_u = self._osqp_lu[0], self._osqp_lu[1]
         self._osqp_l_rows, self._osqp_u_rows = self._osqp_l[n:], self._osqp_u[n:]
-        self._box_mid, self._half, self._radius = np.zeros(n), np.full(n, 0.5), np.zeros(1)
-        self._at_mid, self._reach = np.zeros(n_rows), np.zeros(n_rows)
+        self._box_mid, self._box_rad, self._half = np.zeros(n), np.zeros(n), np.full(n, 0.5)
+        self._abs_W = np.zeros((n_rows, n))
+        self._at_mid, self._spread, self._reach = np.zeros(n_rows), np.zeros(n_rows), np.zeros(n_rows)
         self._redundant, self._redundant_lo = np.zeros(n_rows, dtype=bool), np.zeros(n_rows, dtype=bool)
 
     # ---- assembly ------------------------------------------------------------------------------
@@ -157,38 +157,39 @@ class ControlQP:
     def _osqp_bounds(self) -> None:
         """The bounds OSQP is handed: those of the QP, except that a row the box alone keeps is unbounded.
 
-        Row i is redundant given the box lo <= qdot <= hi when the largest W_i qdot over the box is at
-        most upper_i (likewise the smallest and lower_i): the feasible set, hence the solution, is the
-        same with or without it. With unit rows (:meth:`_sanitise`) that largest value is at most
-        W_i c + ||r|| (c the box's centre, r its half-widths; Cauchy-Schwarz), the bound used here: a
-        handful of vector operations. OSQP gives an unbounded row the least rho (its ADMM penalty), so
+        Row i is redundant given the box lo <= qdot <= hi when the largest W_i qdot over the box,
+        W_i c + |W_i| r (c the box's centre, r its half-widths), is at most upper_i (likewise the
+        smallest, W_i c - |W_i| r, and lower_i): the feasible set, hence the solution, is the same with
+        or without it. OSQP gives an unbounded row the least rho (its ADMM penalty), so
         its iterations no longer bounce on rows that cannot bind. The acceleration bound makes the box
         small (max_acceleration T about the last command), so most rows are redundant at most steps:
         on the recorded relaxed holds of ``python -m core.bench constraints`` 4 of 15 rows remained
         (median, square target) and 2 of 12 (circle), and the median ADMM iterations fell from 40 to
         25 and from 55 to 25 (OSQP's solve from about 23 to 16 us and from 30 to 16 us), with the same
-        polished solutions (within 1e-12 of DAQP's where the active set is clear, as before). The exact
-        largest value, W_i c + |W_i| r, dropped the same rows there. Rows handed to OSQP as ``BIG`` are
-        bounded like any other in ``violation`` and for DAQP, which see the QP's own bounds.
+        polished solutions (within 1e-12 of DAQP's where the active set is clear, as before). The
+        looser Cauchy-Schwarz bound W_i c + ||r|| (unit rows) dropped the same rows there and saves two
+        numpy calls, but its different ADMM iterates (within tolerance) tipped the borderline tidy run
+        "Fruit, then cup" (square regions) into knocking an object over in MuJoCo: kept exact. Rows
+        handed to OSQP as ``BIG`` keep their bounds in ``violation`` and for DAQP, which see the QP's own.
         """
         self._osqp_lu[:] = self._lu
         if not self.m:
             return
-        lo, hi, c, reach, redundant = self.box_lo, self.box_hi, self._box_mid, self._reach, self._redundant
-        np.add(lo, hi, out=c)
-        np.multiply(c, self._half, out=c)
+        lo, hi, c, r, reach, redundant = self.box_lo, self.box_hi, self._box_mid, self._box_rad, self._reach, self._redundant
+        np.subtract(hi, lo, out=r)
+        np.multiply(r, self._half, out=r)
+        np.add(lo, r, out=c)
         np.dot(self.W, c, out=self._at_mid)
-        self._radius[0] = 0.5 * math.dist(lo.tolist(), hi.tolist())  # ||r||
-        np.add(self._at_mid, self._radius, out=reach)  # at least the largest W_i qdot over the box
+        np.absolute(self.W, out=self._abs_W)
+        np.dot(self._abs_W, r, out=self._spread)
+        np.add(self._at_mid, self._spread, out=reach)  # the largest W_i qdot over the box
         np.less_equal(reach, self.upper, out=redundant)
         np.copyto(self._osqp_u_rows, self._row_big, where=redundant)
         if np.count_nonzero(self._finite_lo):  # rows with a lower bound (equalities): the smallest over the box
-            np.subtract(self._at_mid, self._radius, out=reach)
+            np.subtract(self._at_mid, self._spread, out=reach)
             np.greater_equal(reach, self.lower, out=self._redundant_lo)
             np.copyto(self._osqp_l_rows, self._row_minus_big, where=self._redundant_lo)
             np.logical_and(redundant, self._redundant_lo, out=redundant)
-        else:
-            pass  # no finite lower bound: a row with a redundant upper bound is unbounded
 
     @property
     def redundant_rows(self) -> int:
