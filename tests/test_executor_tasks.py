@@ -148,8 +148,11 @@ def test_every_relaxed_step_stays_inside_its_region_of_interest(run):
     trace, actions = run.result.trace, run.planning.plan.actions
     relaxed = {i for i, a in enumerate(actions) if a.kind is ActionKind.RELAXED_HOLD}
     assert relaxed <= set(run.regions_of_interest)
-    if run.executor.controller.params.relax == "all":
-        assert any(actions[i].kind is ActionKind.POST_GRASP_HOLD for i in run.regions_of_interest)
+    if run.executor.controller.params.relax == "all":  # every step of the relaxed column had its region
+        kinds = {actions[i].kind for i in run.regions_of_interest}
+        assert {ActionKind.POST_GRASP_HOLD, ActionKind.HOLD, ActionKind.RELAXED_HOLD, ActionKind.POST_PLACE_MOVE} <= kinds
+        if run.scene.region_shape == "circle":  # into an empty circular region the relaxed hold leans (ahead_lean)
+            assert any(actions[i].kind is ActionKind.RELAXED_HOLD and roi.tan_phi > 0.3 for i, roi in run.regions_of_interest.items())
     for index, roi in run.regions_of_interest.items():
         start, stop = trace.action_span(index)
         path = trace.arrays["ee_position"][start:stop]
