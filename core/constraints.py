@@ -89,6 +89,7 @@ class PlaneKeepOut(TwistRows):
         self.safe = float(safe)
         self.values = np.zeros(self.n_rows)
         self._minus_normals = -self.normals
+        self._written = None  # the twist rows last written (constant until the planes move)
         self._eta = np.full(self.n_rows, self.eta)  # numpy takes a Python float argument at a cost
 
     @classmethod
@@ -102,6 +103,7 @@ class PlaneKeepOut(TwistRows):
         self.normals[:] = [p.normal for p in planes]
         self.offsets[:] = [p.offset + self.safe for p in planes]
         np.negative(self.normals, out=self._minus_normals)
+        self._written = None
 
     @property
     def geometry(self) -> tuple[Plane, ...]:
@@ -110,7 +112,9 @@ class PlaneKeepOut(TwistRows):
     def rows(self, ee, G, lower, upper):
         np.dot(self.normals, ee.position, out=self.values)
         np.subtract(self.values, self.offsets, out=self.values)  # d~ = d - d_safe
-        G[:, :3] = self._minus_normals  # -J_{p,n} = -n^T J_p
+        if G is not self._written:  # -J_{p,n} = -n^T J_p: constant while the planes stay
+            G[:, :3] = self._minus_normals
+            self._written = G
         np.multiply(self.values, self._eta, out=upper)
         lower.fill(-INF)
 
@@ -236,13 +240,16 @@ class HeldObjectGuard(ObjectCylinders):
                  eta_line: float, eta_plane: float, offset=(0.0, 0.0, 0.0), name: str = "W(c_j^held)"):
         super().__init__(names, bases, radius, cut_height, eta_line, eta_plane, name=name, slope=slope)
         self.labels = tuple(f"guard:{n}" for n in names)
-        self.offset = np.asarray(offset, dtype=float).reshape(3).copy()
-        self._o = tuple(self.offset.tolist())
+        self.set_offset(offset)
 
     def set_offset(self, offset) -> None:
-        """The held object's centre in the end-effector frame."""
-        self.offset[:] = offset
-        self._o = tuple(self.offset.tolist())
+        """The held object's centre in the end-effector frame (three floats)."""
+        ox, oy, oz = np.asarray(offset, dtype=float).reshape(3).tolist() if isinstance(offset, np.ndarray) else offset
+        self._o = (float(ox), float(oy), float(oz))
+
+    @property
+    def offset(self) -> np.ndarray:
+        return np.array(self._o)
 
     def centre(self, ee) -> np.ndarray:
         """The guarded point c = p + R o."""

@@ -354,7 +354,12 @@ class MotionController:
         drop = self.scene.robot.grasp_height - l / 2.0  # nominal centre: p - (0, 0, drop)
         T = world.objects.get(world.held)
         # plain floats: this runs every step of a held transfer
-        dx, dy, dz = (0.0, 0.0, -drop) if T is None else (T[:3, 3] - ee.position).tolist()
+        if T is None:
+            dx, dy, dz = 0.0, 0.0, -drop
+        else:
+            (_, _, _, tx), (_, _, _, ty), (_, _, _, tz), _ = T.tolist()
+            px, py, pz = ee.position.tolist()
+            dx, dy, dz = tx - px, ty - py, tz - pz
         if math.hypot(dx, dy, dz + drop) > l:
             dx, dy, dz = 0.0, 0.0, -drop
         (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = ee.rotation.tolist()
@@ -428,7 +433,7 @@ class MotionController:
         h = world.object_size / 2.0
         out = []
         for name in self._cyl_names if names is None else names:
-            r0, r1, r2 = world.objects[name][:3].tolist()
+            r0, r1, r2, _ = world.objects[name].tolist()
             out.append((r0[3] - r0[2] * h, r1[3] - r1[2] * h, r2[3] - r2[2] * h))
         return out
 
