@@ -166,8 +166,12 @@ class MotionController:
             # into a free disk of a shared region (issue 9): hold the gripper down as it goes, so the free
             # rotation does not tilt it against the line-cone, at the yaw whose open fingers miss the objects
             # already there (ours). The exact hold to inter turned to it first (turn_for_landing), so a
-            # relaxed hold from there only keeps its yaw: a turn on the way down a flat cone stalled it.
-            yaw = self._land_yaw if self._land_yaw is not None else A.ee_yaw(ee.rotation)
+            # relaxed hold from there only keeps its yaw: a turn on the way down a flat cone stalled it. At
+            # level all the hold ahead keeps the yaw it starts with and the relaxed hold turns in its narrow
+            # free-space cone: turning while heading ahead, the height objective left the base free to swing
+            # the end-effector sideways along the flat trunk towards a neighbour.
+            landing = self._land_yaw is not None and self.free_space is not None
+            yaw = self._land_yaw if landing else A.ee_yaw(ee.rotation)
             rotation = ee.rotation.copy() if spec.relaxation.keep_tilt else pointing_down(yaw)
             self.objective = PlaneDistanceObjective(self._plane(world, ee), rotation=rotation)
         else:
