@@ -80,6 +80,16 @@ class LoopConfig:
     """Planning time budget (s) of one replan."""
     verify_seconds: float = 1.0
     """After the last action, how long to wait for the objects to settle before judging the end."""
+    recheck_seconds: float = 0.5
+    """After an action failure a change not yet seen could explain (:data:`RECHECK`), how long the arm
+    holds still for the observation to settle before the failure stands."""
+
+
+RECHECK = ("region_full", "stalled", "time_limit")
+"""Action failures that a change the observation has not settled on yet can cause: a person put an
+object into the region a relaxed hold goes to, or in the way of a motion, moments before. The arm
+holds still until the observation settles; a change it shows is a departure from the plan
+(replanned from what is seen), otherwise the failure stands (ours)."""
 
 
 class DisturbanceError(ValueError):
@@ -89,7 +99,8 @@ class DisturbanceError(ValueError):
 @dataclass(frozen=True)
 class Disturbance:
     """A person moves ``object`` at simulated time ``time`` to ``where``: a location name (its
-    region's centre) or an (x, y) point on the table; the object is set down upright."""
+    region's centre) or an (x, y) point on the table; the object is set down upright, unless another
+    object stands there (then the person does not do it: :meth:`TaskLoop._standing_at`)."""
 
     time: float
     object: str
@@ -233,6 +244,7 @@ class TaskLoop(Executor):
         self.observed: list[dict] = [{"time": self.world.time, "placement": self._public(self.observer.reset(None))}]
         self.outcome: str | None = None  # "done" once the goal is reached
         self._verify_since: float | None = None
+        self._recheck: tuple | None = None  # (the failure, when the arm began to hold still)
         self.messages: list[str] = []
 
     # ---- state -----------------------------------------------------------------------------------
@@ -269,12 +281,16 @@ class TaskLoop(Executor):
         t0 = _time.perf_counter()
         try:
             self._people()
-            if self.index >= len(self.actions):
+            if self._recheck is not None:
+                report = self._rechecking()
+            elif self.index >= len(self.actions):
                 report = self._verify()
             else:
                 report = self._step()
                 if report.status == "failed" and self.failure.reason in ("grasp_lost", "grasp_failed"):
                     report = self._lost_grasp()
+                elif report.status == "failed" and self.failure.reason in RECHECK and self._recheck is None:
+                    report = self._start_recheck()
                 elif report.status in ("action_done", "done"):
                     self._follow_plan()
                     report = StepReport("action_done", report.message, report.action_index)
@@ -293,9 +309,57 @@ class TaskLoop(Executor):
         while self._applied < len(self.people) and self.people[self._applied].time <= self.world.time + 1e-9:
             d = self.people[self._applied]
             self._applied += 1
-            self.world.move_object(d.object, d.point(self.scene, self.world), [1.0, 0.0, 0.0, 0.0])
+            point = d.point(self.scene, self.world)
+            there = self._standing_at(point, d.object)
+            if there is not None:  # nobody sets an object down into another: MuJoCo would fling them apart
+                self.messages.append(f"{d}: not done, the {there} stands there")
+                if self.trace is not None:
+                    self.trace.mark(self.world.time, "disturbance_skipped", d.object, self.index)
+                continue
+            self.world.move_object(d.object, point, [1.0, 0.0, 0.0, 0.0])
             if self.trace is not None:
                 self.trace.mark(self.world.time, "disturbance", d.object, self.index)
+
+    def _standing_at(self, point: np.ndarray, moved: str) -> str | None:
+        """The object (not ``moved``, not in the gripper) whose footprint a cuboid set down at ``point``
+        would overlap (centres closer than two half-diagonals, l sqrt 2), or None."""
+        reach = self.scene.object_size * math.sqrt(2.0)
+        for name in self.scene.object_names:
+            if name == moved or name == self.held:
+                continue
+            if float(np.linalg.norm(self.world.object_pose(name)[0][:2] - point[:2])) < reach:
+                return name
+        return None
+
+    def _start_recheck(self) -> StepReport:
+        """An action failed in a way an unseen change could explain (:data:`RECHECK`): hold still and look."""
+        self._recheck = (self.failure, self.world.time)
+        self.failure = None
+        if self.records:
+            self.records[-1].status = "running"  # cut short by the replan if there is one (splice)
+        self.world.sync_reference()
+        return StepReport("running", f"{self._recheck[0].reason}: looking whether something moved", self.index)
+
+    def _rechecking(self) -> StepReport:
+        """Hold still until the observation settles: a change is replanned (by :meth:`_compare`, after
+        this step), none within ``recheck_seconds`` lets the failure stand."""
+        failure, since = self._recheck
+        self._sample({})
+        self.world.control_step(np.zeros(6))
+        if self.observer.update(self.held):
+            self.observed.append({"time": self.world.time, "placement": self._public(self.observer.stable)})
+        report = self._deviation()
+        if report is not None:
+            self._recheck = None
+            return report
+        if self.world.time - since > self.loop.recheck_seconds:
+            self._recheck = None
+            self.failure = failure
+            if self.records:
+                rec = self.records[-1]
+                rec.end, rec.status, rec.message = self.world.time, "failed", failure.message
+            return StepReport("failed", str(failure), failure.action_index)
+        return StepReport("running", "", self.index)
 
     def _verify(self) -> StepReport:
         """All actions done: hold still until the objects settle, then the end is judged."""

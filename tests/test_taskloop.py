@@ -171,3 +171,30 @@ def test_an_object_knocked_over_that_the_task_needs_stops_the_run_with_the_reaso
     assert not res.executed and res.failure.reason == "knocked_over", res.failure
     assert "the salad lies tipped over" in res.failure.message
     assert_stopped_before_any_grasp(res)
+
+
+def test_a_region_filled_just_before_the_relaxed_hold_is_replanned_not_a_failure(scene):
+    """The person puts the salad into heat the moment the relaxed hold carrying the meat there begins:
+    the controller finds heat full (region_full) before the observation has settled on the change, so
+    the arm holds still, sees the salad, and the task loop replans (RECHECK)."""
+    def about_to_lower_meat_into_heat(lp):
+        a = lp.action
+        return (lp.held == "meat" and a is not None and a.kind is ActionKind.RELAXED_HOLD and a.location == "heat"
+                and not lp._started)
+
+    _, loop, res = run_loop(scene, TASK1, [(about_to_lower_meat_into_heat, "salad", "heat")])
+    check_physics_and_word(scene, TASK1, loop, res)
+    assert any("salad was moved from pers2 to heat" in r["cause"] for r in loop.replans), loop.replans
+    assert res.final_objects["meat"]["location"] in ("pers1", "pers2")
+    lowering = [r for r in res.records if r.action.kind is ActionKind.RELAXED_HOLD and r.action.location == "heat"]
+    assert lowering and lowering[0].status == "aborted"  # it found heat full, held still, and was replanned
+
+
+def test_a_person_never_sets_an_object_down_into_another(scene):
+    """A disturbance aimed where another object stands is not done (MuJoCo would fling the two apart):
+    the message says so, the object standing there stays put (read from physics), the run goes on."""
+    _, loop, res = run_loop(scene, "F(salad.pers)", disturbances=(Disturbance(0.5, "salad", "prep"),))
+    check_physics_and_word(scene, "F(salad.pers)", loop, res)
+    assert any("not done, the meat stands there" in m for m in loop.messages), loop.messages
+    assert res.final_objects["meat"]["location"] == "prep" and not loop.replans
+    assert any(e["kind"] == "disturbance_skipped" for e in res.trace.events)
