@@ -85,9 +85,10 @@ class LoopConfig:
     holds still for the observation to settle before the failure stands."""
 
 
-RECHECK = ("region_full", "stalled", "time_limit")
+RECHECK = ("region_full", "stalled", "time_limit", "infeasible")
 """Action failures that a change the observation has not settled on yet can cause: a person put an
-object into the region a relaxed hold goes to, or in the way of a motion, moments before. The arm
+object into the region a relaxed hold goes to, or in the way of a motion, or took away the object a
+grasp approach follows (its centre line jumps: no joint velocity meets it), moments before. The arm
 holds still until the observation settles; a change it shows is a departure from the plan
 (replanned from what is seen), otherwise the failure stands (ours)."""
 

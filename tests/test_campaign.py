@@ -345,3 +345,17 @@ def test_success_plots_take_groups_that_all_succeeded():
     fig, ax = plt.subplots()
     _bars(ax, groups, "all succeeded", "runs")
     plt.close(fig)
+
+
+def test_an_object_a_person_moved_is_not_counted_misplaced(scene):
+    """The physics check compares each object with where the plan leaves it, except what a person moved
+    (the task loop's end check judges those): the meat found in cool instead of prep is misplaced,
+    unless a person put it there."""
+    from core.campaign.runner import _misplaced
+
+    planning = plan_task(scene, "F(salad.pers)")
+    final = {o: {"location": loc} for o, loc in planning.plan.final_placement.items()}
+    final["meat"] = {"location": "cool"}
+    report = {"final_objects": final}
+    assert _misplaced(planning, report) == {"meat": [planning.plan.final_placement["meat"], "cool"]}
+    assert _misplaced(planning, report, {"meat"}) == {}

@@ -198,3 +198,16 @@ def test_a_person_never_sets_an_object_down_into_another(scene):
     assert any("not done, the meat stands there" in m for m in loop.messages), loop.messages
     assert res.final_objects["meat"]["location"] == "prep" and not loop.replans
     assert any(e["kind"] == "disturbance_skipped" for e in res.trace.events)
+
+
+def test_the_object_taken_away_during_the_grasp_approach_is_replanned_not_a_failure(scene):
+    """The person takes the salad from under the descending gripper: the move's centre line jumps with
+    it and no joint velocity meets it (infeasible); the arm holds still, sees the salad elsewhere and
+    the task loop replans (RECHECK)."""
+    def descending_onto_salad(lp):
+        a = lp.action
+        return a is not None and a.kind is ActionKind.MOVE and a.object == "salad" and lp._started and lp.controller.steps > 10
+
+    _, loop, res = run_loop(scene, "F(salad.pers)", [(descending_onto_salad, "salad", "cool")])
+    check_physics_and_word(scene, "F(salad.pers)", loop, res)
+    assert any("salad was moved from wait to cool" in r["cause"] for r in loop.replans), loop.replans

@@ -10,7 +10,7 @@ A row (one line of ``results.jsonl``)::
 ``reason`` is None for a success, else the task loop's failure reason (``stalled``, ``time_limit``,
 ``violated``, ... see :mod:`core.executor` and :mod:`core.taskloop`), the planner's status
 (``no_plan``, ``timeout``), ``misplaced`` (the plan ran to the end without a replan but an object
-does not rest upright in the region the plan put it in, read from MuJoCo physics by
+no person moved does not rest upright in the region the plan put it in, read from MuJoCo physics by
 :func:`core.executor.region_of`) or ``error`` (the run raised or killed its worker;
 ``message`` is the traceback's last line). ``worst_tilt`` is the largest angle (rad) of the
 end-effector approach axis to the downward vertical over the run (the line-cone of Fig. 6.8).
@@ -34,10 +34,14 @@ TIMING_FIELDS = ("planning_seconds", "wall_seconds")
 """Row fields that measure the machine, not the run (excluded when rows are compared)."""
 
 
-def _misplaced(planning, report: dict) -> dict[str, list]:
-    """Objects not where the plan leaves them: {object: [planned location, location in physics]}."""
+def _misplaced(planning, report: dict, moved_by_hand=()) -> dict[str, list]:
+    """Objects not where the plan leaves them: {object: [planned location, location in physics]}; an
+    object a person moved is left to the task loop's own end check (the task was done, so where the
+    person then put it cannot undo it)."""
     out = {}
     for obj, planned in planning.plan.final_placement.items():
+        if obj in moved_by_hand:
+            continue
         actual = report["final_objects"][obj]["location"]
         if planned != INTER and actual != planned:
             out[obj] = [planned, actual]
@@ -88,7 +92,8 @@ def run_one(spec: CampaignSpec, index: int, trace_path=None, stdout_guard=quiet_
             if trace_path is not None:
                 execution.trace.save(trace_path)
         if execution.executed and not row["replans"]:  # after a replan the task loop's own end check judges
-            row["misplaced"] = _misplaced(planning, report)
+            by_hand = {e["object"] for e in execution.trace.events if e["kind"] == "disturbance"} if execution.trace is not None else set()
+            row["misplaced"] = _misplaced(planning, report, by_hand)
             if row["misplaced"]:
                 row["reason"] = "misplaced"
                 row["message"] = "ran to the end but " + "; ".join(
