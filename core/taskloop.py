@@ -322,13 +322,18 @@ class TaskLoop(Executor):
                 self.trace.mark(self.world.time, "disturbance", d.object, self.index)
 
     def _standing_at(self, point: np.ndarray, moved: str) -> str | None:
-        """The object (not ``moved``, not in the gripper) whose footprint a cuboid set down at ``point``
-        would overlap (centres closer than two half-diagonals, l sqrt 2), or None."""
-        reach = self.scene.object_size * math.sqrt(2.0)
+        """The object (not ``moved``; one in the gripper only while it is lower than two sides over the
+        table) whose footprint a cuboid set down at ``point`` would overlap (centres closer than two
+        half-diagonals, l sqrt 2), or None."""
+        l = self.scene.object_size
+        reach = l * math.sqrt(2.0)
         for name in self.scene.object_names:
-            if name == moved or name == self.held:
+            if name == moved:
                 continue
-            if float(np.linalg.norm(self.world.object_pose(name)[0][:2] - point[:2])) < reach:
+            centre = self.world.object_pose(name)[0]
+            if name == self.held and centre[2] > self.scene.table_top + 2.0 * l:
+                continue  # carried high enough to pass over it (lower, it would land on it)
+            if float(np.linalg.norm(centre[:2] - point[:2])) < reach:
                 return name
         return None
 

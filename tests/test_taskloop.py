@@ -7,6 +7,7 @@ which must also be the observed placements' letters, in order.
 
 import math
 
+import numpy as np
 import pytest
 
 from core.executor import region_of
@@ -211,3 +212,17 @@ def test_the_object_taken_away_during_the_grasp_approach_is_replanned_not_a_fail
     _, loop, res = run_loop(scene, "F(salad.pers)", [(descending_onto_salad, "salad", "cool")])
     check_physics_and_word(scene, "F(salad.pers)", loop, res)
     assert any("salad was moved from wait to cool" in r["cause"] for r in loop.replans), loop.replans
+
+
+def test_a_person_does_not_put_an_object_under_one_being_lowered(scene):
+    """The object in the gripper counts as standing where it is while it is low (it would land on what
+    the person set down), not while it is carried high over the table."""
+    loop = TaskLoop(scene, plan_task(scene, "F(salad.pers)"))
+    spot = np.array([0.30, 0.05, scene.table_top + scene.object_size / 2])
+    assert loop._standing_at(spot, "salad") is None
+    loop.held = "meat"
+    for z, expect in ((0.09, "meat"), (0.30, None)):
+        loop.world.move_object("meat", [0.31, 0.06, z], [1.0, 0.0, 0.0, 0.0])
+        assert loop._standing_at(spot, "salad") == expect
+    loop.held = None
+    assert loop._standing_at(spot, "salad") == "meat"  # resting (or falling) there: always in the way
