@@ -130,7 +130,7 @@ class MotionController:
         self.region_of_interest = None
         self.free_space = None
         self._world = None
-        self._land_yaw = None
+        self._spot = None  # the free disk a relaxed hold into an occupied region lands in (_region)
         self.constraints, self.limits = [], []
         self._box = None
         self.objective = None
@@ -170,8 +170,7 @@ class MotionController:
             # level all the hold ahead keeps the yaw it starts with and the relaxed hold turns in its narrow
             # free-space cone: turning while heading ahead, the height objective left the base free to swing
             # the end-effector sideways along the flat trunk towards a neighbour.
-            landing = self._land_yaw is not None and self.free_space is not None
-            yaw = self._land_yaw if landing else A.ee_yaw(ee.rotation)
+            yaw = self._landing_yaw(self._spot, ee, world) if self.free_space is not None else A.ee_yaw(ee.rotation)
             rotation = ee.rotation.copy() if spec.relaxation.keep_tilt else pointing_down(yaw)
             self.objective = PlaneDistanceObjective(self._plane(world, ee), rotation=rotation)
         else:
@@ -225,15 +224,25 @@ class MotionController:
     def _landing_turn(self, ee, world: WorldState) -> float | None:
         """The yaw the next relaxed hold lands with when it goes into a region that holds objects (None
         otherwise, or when that region is full: the relaxed hold will say so)."""
+        loc = self._next_landing(world)
+        if loc is None:
+            return None
+        try:
+            spot = self._landing(loc, ee, world)
+        except RegionFull:
+            return None
+        return None if spot is None else self._landing_yaw(spot, ee, world)
+
+    def _next_landing(self, world: WorldState) -> str | None:
+        """The location the next action, a relaxed hold, goes down into (None if the next is not one)."""
         then = self.then
         if then is None or then.kind is not ActionKind.RELAXED_HOLD or then.location not in world.regions:
             return None
-        try:
-            spot = self._landing(then.location, ee, world)
-        except RegionFull:
-            return None
-        yaw, self._land_yaw = self._land_yaw, None  # the relaxed hold computes its own from where it starts
-        return yaw if spot is not None else None
+        return then.location
+
+    def _landing_yaw(self, spot: FreeSpot, ee, world: WorldState) -> float:
+        """The yaw to put the held object down with in ``spot`` (:func:`core.actions.landing_yaw`)."""
+        return A.landing_yaw(A.ee_yaw(ee.rotation), spot.center, A.neighbour_centres(world, spot.center), world.object_size)
 
     def _joint_box(self, q: np.ndarray) -> None:
         """The QP's box from the joint position and velocity limits W(qdot) at ``q``."""
@@ -289,6 +298,7 @@ class MotionController:
             out = [PointCone(self.region_of_interest, cp.point_cone_eta, safe=cp.point_cone_safe)]
         spot = self._landing(loc, ee, world)
         if spot is not None:
+            self._spot = spot
             # anchored on the target plane itself (anchor 0): a narrow disk far from the start gives a flat
             # cone whose apex, with the region's anchor, would lie above the plane the hold must reach
             self.free_space = ConeTrunk.around(plane, spot.center + offset, spot.radius, ee.position, margin=cp.region_margin)
@@ -303,20 +313,19 @@ class MotionController:
         holds objects). An empty region's disk is widened by ``ahead_lean`` times the height the
         relaxed hold goes down, so the hold ends that much short of the destination and the relaxed
         hold covers the rest on its way down (its trunk, eqs. 4.13-4.15, leans at about ``ahead_lean``)
-        while the base joint still turns, instead of turning first and then going straight down. None when there is no such place, when the region is full, or when the straight
-        way there passes the robot's axis cylinder W(l_z) closer than ``ahead_clearance``: sliding round
-        the cylinder towards a disk is a local minimum, and the exact hold to the intermediate location
-        (§3.3.2) is the way round."""
-        then = self.then
-        if then is None or then.kind is not ActionKind.RELAXED_HOLD or then.location not in world.regions:
+        while the base joint still turns, instead of turning first and then going straight down. None
+        when there is no such place, when the region is full, or when the straight way there passes
+        the robot's axis cylinder W(l_z) closer than ``ahead_clearance``: sliding round the cylinder
+        towards a disk is a local minimum, and the exact hold to the intermediate location (§3.3.2)
+        is the way round."""
+        loc = self._next_landing(world)
+        if loc is None:
             return None
-        loc = then.location
         try:
             spot = self._landing(loc, ee, world)
         except RegionFull:
             return None  # the relaxed hold will say so, from the exact hold's intermediate location
         if spot is None:  # the target disk, widened by the lean: the relaxed hold then goes down and on together
-            self._land_yaw = None
             goal, radius = world.region(loc), min(self.scene.target_radius_of(loc), self.scene.target_side_of(loc) / 2.0)
             safe = float(np.asarray(world.regions.get("inter", self.scene.robot.inter), dtype=float)[2])
             drop = max(safe - float(A.target_plane(loc, world, self.scene).offset), 0.0)
@@ -390,9 +399,6 @@ class MotionController:
             spot = free_spot(shape, centre, size, centres[near], sep, way_in, float(landing))
             if spot is not None:
                 break
-        if spot is not None:
-            self._land_yaw = A.landing_yaw(A.ee_yaw(ee.rotation), spot.center, A.neighbour_centres(world, spot.center),
-                                           world.object_size)
         if spot is None:
             inside, beside = self._occupants(location, world)
             raise RegionFull(

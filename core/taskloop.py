@@ -290,7 +290,7 @@ class TaskLoop(Executor):
                 report = self._step()
                 if report.status == "failed" and self.failure.reason in ("grasp_lost", "grasp_failed"):
                     report = self._lost_grasp()
-                elif report.status == "failed" and self.failure.reason in RECHECK and self._recheck is None:
+                elif report.status == "failed" and self.failure.reason in RECHECK:
                     report = self._start_recheck()
                 elif report.status in ("action_done", "done"):
                     self._follow_plan()
@@ -347,16 +347,12 @@ class TaskLoop(Executor):
         return StepReport("running", f"{self._recheck[0].reason}: looking whether something moved", self.index)
 
     def _rechecking(self) -> StepReport:
-        """Hold still until the observation settles: a change is replanned (by :meth:`_compare`, after
-        this step), none within ``recheck_seconds`` lets the failure stand."""
+        """Hold still while the observation settles: a change it shows is replanned (:meth:`_compare`;
+        :meth:`_replan` ends the recheck); none within ``recheck_seconds`` lets the failure stand."""
         failure, since = self._recheck
-        self._sample({})
-        self.world.control_step(np.zeros(6))
-        if self.observer.update(self.held):
-            self.observed.append({"time": self.world.time, "placement": self._public(self.observer.stable)})
-        report = self._deviation()
+        self._hold_still()
+        report = self._compare()
         if report is not None:
-            self._recheck = None
             return report
         if self.world.time - since > self.loop.recheck_seconds:
             self._recheck = None
@@ -367,12 +363,16 @@ class TaskLoop(Executor):
             return StepReport("failed", str(failure), failure.action_index)
         return StepReport("running", "", self.index)
 
+    def _hold_still(self) -> None:
+        """One control period with the arm still (recorded in the trace)."""
+        self._sample({})
+        self.world.control_step(np.zeros(6))
+
     def _verify(self) -> StepReport:
         """All actions done: hold still until the objects settle, then the end is judged."""
         if self._verify_since is None:
             self._verify_since = self.world.time
-        self._sample({})
-        self.world.control_step(np.zeros(6))
+        self._hold_still()
         as_planned = self.observer.settled and self.observer.stable == self._expected()
         waited = self.world.time - self._verify_since > self.loop.verify_seconds
         if (as_planned or waited) and self.automaton_done():
@@ -468,6 +468,7 @@ class TaskLoop(Executor):
         return StepReport("running", f"the {obj} left the gripper", None)
 
     def _replan(self, cause: str) -> StepReport:
+        self._recheck = None  # what the observation shows decides now, whatever the failure held off
         seen = dict(self.observer.stable)
         prefix = []
         if self.index < len(self.actions) and self._started:

@@ -15,7 +15,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from core.campaign.tasks import RandomTasks, random_task
+from core.campaign.tasks import RandomTasks, drawn_transfers, random_task
 from core.campaign.variants import Variant, draw_variant
 from core.params import ControllerParams
 from core.scene import Scene, scene_from_dict
@@ -91,8 +91,7 @@ class CampaignSpec:
         length grows with it, so the engines start the long runs first (fewer idle workers at the end)."""
         if self.tasks is not None or self.random is None:
             return 1
-        r = self.random
-        return int(self.rngs(index)[TASK_STREAM].integers(r.min_transfers, r.max_transfers + 1))
+        return drawn_transfers(self.rngs(index)[TASK_STREAM], self.random)
 
     def setup(self, index: int) -> RunSetup:
         """The varied scene, variant and formula of run ``index`` (deterministic)."""

@@ -106,10 +106,15 @@ class _Grammar:
         return f"({self.goal(depth - 1)} {'&' if rule == 'and' else '|'} {other})"
 
 
+def drawn_transfers(rng: np.random.Generator, options: RandomTasks) -> int:
+    """The number of transfers a random task asks for: the first number :func:`random_task` draws."""
+    return int(rng.integers(options.min_transfers, options.max_transfers + 1))
+
+
 def random_task(scene: Scene, rng: np.random.Generator, options: RandomTasks) -> tuple[str, int]:
     """A formula whose plan from ``scene``'s initial placement has a number of transfers drawn
     uniformly in ``[min_transfers, max_transfers]``, and that number; deterministic given ``rng``."""
-    want = int(rng.integers(options.min_transfers, options.max_transfers + 1))
+    want = drawn_transfers(rng, options)
     grammar = _Grammar(scene, rng)
     for _ in range(MAX_DRAWS):
         formula = grammar.goal(int(rng.integers(1, options.depth + 1)))
