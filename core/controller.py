@@ -224,21 +224,20 @@ class MotionController:
     def _landing_turn(self, ee, world: WorldState) -> float | None:
         """The yaw the next relaxed hold lands with when it goes into a region that holds objects (None
         otherwise, or when that region is full: the relaxed hold will say so)."""
-        loc = self._next_landing(world)
-        if loc is None:
-            return None
-        try:
-            spot = self._landing(loc, ee, world)
-        except RegionFull:
-            return None
-        return None if spot is None else self._landing_yaw(spot, ee, world)
+        landing = self._next_landing(ee, world)
+        return None if landing is None or landing[1] is None else self._landing_yaw(landing[1], ee, world)
 
-    def _next_landing(self, world: WorldState) -> str | None:
-        """The location the next action, a relaxed hold, goes down into (None if the next is not one)."""
+    def _next_landing(self, ee, world: WorldState) -> tuple[str, FreeSpot | None] | None:
+        """Where the next action, a relaxed hold, goes down into: its location and free disk
+        (:meth:`_landing`); None if the next action is not one, or when that region is full (the
+        relaxed hold will say so, from where it starts)."""
         then = self.then
         if then is None or then.kind is not ActionKind.RELAXED_HOLD or then.location not in world.regions:
             return None
-        return then.location
+        try:
+            return then.location, self._landing(then.location, ee, world)
+        except RegionFull:
+            return None
 
     def _landing_yaw(self, spot: FreeSpot, ee, world: WorldState) -> float:
         """The yaw to put the held object down with in ``spot`` (:func:`core.actions.landing_yaw`)."""
@@ -318,13 +317,10 @@ class MotionController:
         the robot's axis cylinder W(l_z) closer than ``ahead_clearance``: sliding round the cylinder
         towards a disk is a local minimum, and the exact hold to the intermediate location (§3.3.2)
         is the way round."""
-        loc = self._next_landing(world)
-        if loc is None:
+        landing = self._next_landing(ee, world)
+        if landing is None:
             return None
-        try:
-            spot = self._landing(loc, ee, world)
-        except RegionFull:
-            return None  # the relaxed hold will say so, from the exact hold's intermediate location
+        loc, spot = landing
         if spot is None:  # the target disk, widened by the lean: the relaxed hold then goes down and on together
             goal, radius = world.region(loc), min(self.scene.target_radius_of(loc), self.scene.target_side_of(loc) / 2.0)
             safe = float(np.asarray(world.regions.get("inter", self.scene.robot.inter), dtype=float)[2])
