@@ -26,12 +26,15 @@ the other actions.
 The second column, :attr:`ActionSpec.relaxed` (§7.2, Table 5.1: "most steps could be relaxed by
 controlling the end-effector distance to a plane"), is what an action becomes at relax level
 ``all``; at level ``place`` only the relaxed hold is relaxed, as in the thesis. A relaxed step has
-the distance-to-plane objective (eq. 4.24) and a region of interest of §5.4, both named by a
-:class:`Relaxation`:
+the distance-to-plane objective (eq. 4.24), or for a *crossing* step a pose objective ended by that
+plane, and a region of interest of §5.4, both named by a :class:`Relaxation`:
 
-* post-grasp hold: the plane at its exact pose's height (``approach_height`` above the object's top
-  at the source), inside a vertical *column* around the start: the object leaves its source
-  straight up, as in the exact step, but ends as soon as it is clear;
+* post-grasp hold: a *crossing* step, a plane crossed on the way: a pose objective towards where
+  the hold after it goes (the disk above the destination at ``inter``'s height, or ``inter``), its
+  height and rotation weighted ``lift_weight`` times the horizontal distance, inside a *lift cone*
+  around the start (``lift_radius`` there, widening by ``lift_slope`` per metre risen); it ends as
+  the end-effector crosses the plane at its exact pose's height. The object leaves its source
+  upwards, and the base joint starts the carry's turn while the arm still rises;
 * hold: the plane at the height of ``inter`` (§3.3.2: the intermediate location stays in the
   abstraction), inside a cone trunk whose disk on that plane lies *ahead*, above the destination
   the next relaxed hold places into; ``inter`` becomes a safe height crossed on the way. Into a
@@ -40,18 +43,19 @@ the distance-to-plane objective (eq. 4.24) and a region of interest of §5.4, bo
   ``ConstraintParams.ahead_lean`` times the height still to go down, so the relaxed hold goes down
   its leaning cone trunk (the thesis's, set up from where the hold ends) while the base joint still
   turns;
-* post-place move: straight up from the placed object in a column like the post-grasp hold's, but
-  only to the *clear* height: ``clear_margin`` above the cut plane of the object cylinders W(c_j)
+* post-place move: a crossing step like the post-grasp hold's, heading for the next pre-move's pose
+  above the next object and keeping the rotation the place left (:attr:`Relaxation.keep_tilt`),
+  up to the *clear* height: ``clear_margin`` above the cut plane of the object cylinders W(c_j)
   (eq. 4.10, ``object_cut_height`` above the object's base), where no object cylinder can hold the
-  end-effector back — never above the exact pose's height — keeping the rotation the place left
-  (:attr:`Relaxation.keep_tilt`). The exact pre-move that follows rises the rest of the way to its
-  approach pose while the base joint turns (at its velocity limit: the turn, not the rise, is what
-  the pre-move costs, ``python -m core.bench execution``);
+  end-effector back — never above the exact pose's height. The exact pre-move that follows goes on
+  towards the same pose, its base joint already turning;
+* relaxed hold: the thesis's step; at level ``all`` its target is inset by ``landing_inset`` when it
+  lands in the whole target (:attr:`Relaxation.inset`);
 * pre-move and move stay exact: the move's centre line (eq. 4.12) must hold from its first step and
   the fingers must line up with a face before they reach the object (Table 5.1's "No" for the move;
   the pre-move is what the move needs). A relaxed pre-move would also buy no time: the exact one
-  already takes within 4% of its joint floor (the base joint turns at its velocity limit, 96 of the
-  100 s of the pre-moves of ``python -m core.bench execution``). Grasp and place only open or close
+  already takes within 6% of its joint floor (the base joint turns at its velocity limit, 87 of the
+  93 s of the pre-moves of ``python -m core.bench execution``). Grasp and place only open or close
   the fingers.
 
 Every relaxed step keeps all the constraints of its exact row and adds its region.
@@ -94,8 +98,8 @@ PLANE_CLEAR = "clear"  # clear_margin above the object cylinders' cut plane, at 
 PLANE_SAFE = "safe"  # the height of the intermediate location inter
 # regions of interest of relaxed steps
 REGION_TARGET = "target"  # the relaxed target square (pyramid trunk) or disk (cone trunk) of §6.3.1
-REGION_COLUMN = "column"  # vertical cylinder of radius ConstraintParams.column_radius around the start
 REGION_AHEAD = "ahead"  # cone trunk over the next relaxed hold's target disk
+REGION_LIFT = "lift"  # upward-opening cone around the start: lift_radius there, widening by lift_slope per metre risen
 
 
 @dataclass(frozen=True)
@@ -109,6 +113,10 @@ class Relaxation:
     that the free rotation does not tilt the gripper against the line-cone into a local minimum (ours)."""
     keep_tilt: bool = False
     """Hold the whole rotation the step starts with, tilt included (ours): see the post-place move."""
+    inset: bool = False
+    """Shrink the relaxed target by ``ConstraintParams.landing_inset`` on every side (ours): after a
+    carry that turned while it rose, the held object swings in the fingers and lands up to a few
+    millimetres beyond where the end-effector put it."""
 
 
 @dataclass(frozen=True)
@@ -143,28 +151,30 @@ _COMMON = (VELOCITY, ENVIRONMENT, OBJECTS, ROBOT_AXIS, APPROACH_CONE)
 _RELAXED = _COMMON + (REGION,)
 _CARRY = _COMMON + (HELD_GUARD,)  # an object in the gripper: guard it along the whole carry
 _RELAXED_CARRY = _CARRY + (REGION,)
-_LIFT = Relaxation(PLANE_LIFT, REGION_COLUMN, keep_orientation=True)
-_LIFT_OFF = Relaxation(PLANE_CLEAR, REGION_COLUMN, keep_orientation=True, keep_tilt=True)
+_LIFT = Relaxation(PLANE_LIFT, REGION_LIFT, keep_orientation=True)
+_LIFT_OFF = Relaxation(PLANE_CLEAR, REGION_LIFT, keep_orientation=True, keep_tilt=True)
 
 TABLE_4_1: dict[ActionKind, ActionSpec] = {
     ActionKind.PRE_MOVE: ActionSpec("pose", _COMMON, EXCLUDE_NONE, lateral_tolerance=5e-4),
     ActionKind.MOVE: ActionSpec("pose", _COMMON + (CENTRE_LINE,), EXCLUDE_ACTION_OBJECT),
     ActionKind.GRASP: ActionSpec(None),
     ActionKind.POST_GRASP_HOLD: ActionSpec("pose", _CARRY, EXCLUDE_HELD,
-                                           relaxed=ActionSpec("plane", _RELAXED_CARRY, EXCLUDE_HELD, relaxation=_LIFT)),
+                                           relaxed=ActionSpec("crossing", _RELAXED_CARRY, EXCLUDE_HELD, relaxation=_LIFT)),
     ActionKind.HOLD: ActionSpec("pose", _CARRY, EXCLUDE_HELD, turn_for_landing=True,
                                 relaxed=ActionSpec("plane", _RELAXED_CARRY, EXCLUDE_HELD,
                                                    relaxation=Relaxation(PLANE_SAFE, REGION_AHEAD, keep_orientation=True))),
-    ActionKind.RELAXED_HOLD: ActionSpec("plane", _RELAXED_CARRY, EXCLUDE_HELD, relaxation=Relaxation(PLANE_TARGET, REGION_TARGET)),
+    ActionKind.RELAXED_HOLD: ActionSpec("plane", _RELAXED_CARRY, EXCLUDE_HELD, relaxation=Relaxation(PLANE_TARGET, REGION_TARGET),
+                                        relaxed=ActionSpec("plane", _RELAXED_CARRY, EXCLUDE_HELD,
+                                                           relaxation=Relaxation(PLANE_TARGET, REGION_TARGET, inset=True))),
     ActionKind.PLACE: ActionSpec(None),
     ActionKind.POST_PLACE_MOVE: ActionSpec("pose", _COMMON, EXCLUDE_ACTION_OBJECT,
-                                           relaxed=ActionSpec("plane", _RELAXED, EXCLUDE_ACTION_OBJECT, relaxation=_LIFT_OFF)),
+                                           relaxed=ActionSpec("crossing", _RELAXED, EXCLUDE_ACTION_OBJECT, relaxation=_LIFT_OFF)),
 }
 """Table 4.1, with the relaxed column (:attr:`ActionSpec.relaxed`) beside it. The move excludes the
 approached object's cylinder (the end-effector must enter it) and the post-place move the placed
 one (it starts inside it); the region family is the four planes W(pi_4..7) for the relaxed hold into
 a square region and the point-cone W(l_cone^point) for a circular one and for every other relaxed
-step (a column or a cone trunk). The three actions that carry an object also guard it
+step (a lift cone or a cone trunk). The three actions that carry an object also guard it
 (W(c_j^held), :class:`core.constraints.HeldObjectGuard`, ours): the resting objects become
 cylinders on the held object's centre, so it neither knocks over an object beside its way nor lands
 on one in a region that holds several."""

@@ -115,7 +115,8 @@ class MotionController:
         self._tmp6 = np.zeros(6)
 
     # ---- set-up --------------------------------------------------------------------------------
-    def begin(self, action: ExecutedAction, q: np.ndarray, world: WorldState, then: ExecutedAction | None = None) -> None:
+    def begin(self, action: ExecutedAction, q: np.ndarray, world: WorldState, then: ExecutedAction | None = None,
+              later: ExecutedAction | None = None) -> None:
         """Set up ``action`` from joint angles ``q`` and the world: objective, constraints, region, QP.
 
         ``then`` is the action that follows (if any): a relaxed hold at level ``all`` heads for the
@@ -123,7 +124,8 @@ class MotionController:
         """
         spec = TABLE_4_1[action.kind].at(self.params.relax)
         self._check(action, world)
-        self.action, self.spec, self.then = action, spec, then
+        self.action, self.spec, self.then, self.later = action, spec, then, later
+        self._crossing = None
         self.steps = 0
         self._stable = 0
         self._last_error = None
@@ -162,6 +164,15 @@ class MotionController:
         self._turn_yaw = self._landing_turn(ee, world) if spec.objective == "pose" and spec.turn_for_landing else None
         if spec.objective == "pose":
             self.objective = PoseObjective(*self._pose_target(world, ee))
+        elif spec.objective == "crossing":
+            rotation = ee.rotation.copy() if spec.relaxation.keep_tilt else pointing_down(A.ee_yaw(ee.rotation))
+            w = self.cp.lift_weight
+            self._crossing = self._plane(world, ee)
+            heading = self._heading(ee, world)
+            # at least clear_margin beyond the plane, so that the step crosses it at speed, not in the limit
+            crossing_z = abs(self._crossing.offset)
+            heading[2] = max(heading[2], crossing_z + self.cp.clear_margin)
+            self.objective = PoseObjective(heading, rotation, weights=(1.0, 1.0, w, w, w, w))
         elif spec.relaxation.keep_orientation or self.free_space is not None:
             # into a free disk of a shared region (issue 9): hold the gripper down as it goes, so the free
             # rotation does not tilt it against the line-cone, at the yaw whose open fingers miss the objects
@@ -186,7 +197,7 @@ class MotionController:
         # the rows over the end-effector twist, turned into joint space in one product per step (W = G J)
         self._twist = np.zeros((n_rows, 6))
         self._views = [(c, self._twist[s], qp.lower[s], qp.upper[s]) for c, s in self._slices]
-        self._stability = self.params.stability(spec.objective)
+        self._stability = self.params.stability(self.objective.kind)
         self._labels = [label for c in self.constraints for label in c.labels]
         # the constraints update their values in place: make them views of one array, read in one call per step
         self._distance_values = np.concatenate([c.values for c in self.constraints]) if self.constraints else np.zeros(0)
@@ -227,11 +238,26 @@ class MotionController:
         landing = self._next_landing(ee, world)
         return None if landing is None or landing[1] is None else self._landing_yaw(landing[1], ee, world)
 
-    def _next_landing(self, ee, world: WorldState) -> tuple[str, FreeSpot | None] | None:
+    def _heading(self, ee, world: WorldState) -> np.ndarray:
+        """Where a crossing step heads (ours): the position the step after it goes to, so the base joint
+        starts turning while the arm still rises. Before a pre-move its pose target above the next
+        object; before a hold the disk it heads for at the height of ``inter`` (:meth:`_ahead`), or
+        ``inter`` itself; otherwise straight up to the exact step's pose."""
+        then, scene = self.then, self.scene
+        if then is not None and then.kind is ActionKind.PRE_MOVE and then.object in world.objects:
+            return pose_target(then.kind, then.object, then.location, world, scene, ee)[0].copy()
+        if then is not None and then.kind is ActionKind.HOLD:
+            inter = np.asarray(world.regions.get("inter", scene.robot.inter), dtype=float)
+            ahead = self._ahead(ee, world, self.later) if TABLE_4_1[then.kind].at(self.params.relax).relaxation else None
+            return inter.copy() if ahead is None else np.array([ahead[0][0], ahead[0][1], inter[2]])
+        act = self.action
+        return pose_target(act.kind, act.object, act.location, world, scene, ee, self._start)[0].copy()
+
+    def _next_landing(self, ee, world: WorldState, then: ExecutedAction | None = None) -> tuple[str, FreeSpot | None] | None:
         """Where the next action, a relaxed hold, goes down into: its location and free disk
         (:meth:`_landing`); None if the next action is not one, or when that region is full (the
-        relaxed hold will say so, from where it starts)."""
-        then = self.then
+        relaxed hold will say so, from where it starts). ``then``: that action, by default the one after this."""
+        then = then or self.then
         if then is None or then.kind is not ActionKind.RELAXED_HOLD or then.location not in world.regions:
             return None
         try:
@@ -273,9 +299,9 @@ class MotionController:
         plane = self._plane(world, ee)
         cp = self.cp
         rule = self.spec.relaxation.region
-        if rule == A.REGION_COLUMN:  # straight along the plane normal from here
-            self.region_of_interest = ConeTrunk.around(plane, ee.position, cp.column_radius, ee.position, margin=0.0,
-                                                       anchor=self.params.error_norm)
+        if rule == A.REGION_LIFT:  # up from here, widening as it rises: lift_radius here, the slope to the plane
+            rise = plane.distance(ee.position)
+            self.region_of_interest = ConeTrunk(plane, plane.project(ee.position), cp.lift_radius, -cp.lift_slope, rise)
             return [PointCone(self.region_of_interest, cp.relaxed_region_eta, safe=cp.point_cone_safe)]
         if rule == A.REGION_AHEAD:  # towards the disk above the place the next relaxed hold goes down into
             ahead = self._ahead(ee, world)
@@ -287,15 +313,17 @@ class MotionController:
             return [PointCone(self.region_of_interest, cp.relaxed_region_eta, safe=cp.point_cone_safe)]
         loc, offset = action.location, self._grasp_offset(ee, world)
         centre = world.region(loc) + offset
+        spot = self._landing(loc, ee, world)
+        # into the whole target (no free disk of a region holding objects: that disk is its own margin)
+        inset = cp.landing_inset if self.spec.relaxation.inset and spot is None else 0.0
         if self.scene.region_shape == "square":
-            self.region_of_interest = PyramidTrunk.around(plane, centre, self.scene.target_side_of(loc), ee.position,
+            self.region_of_interest = PyramidTrunk.around(plane, centre, self.scene.target_side_of(loc) - 2.0 * inset, ee.position,
                                                            margin=cp.region_margin, anchor=self.params.error_norm)
             out = [pyramid_planes(self.region_of_interest, cp.square_eta, cp.square_safe)]
         else:
-            self.region_of_interest = ConeTrunk.around(plane, centre, self.scene.target_radius_of(loc), ee.position,
+            self.region_of_interest = ConeTrunk.around(plane, centre, self.scene.target_radius_of(loc) - inset, ee.position,
                                                        margin=cp.region_margin, anchor=self.params.error_norm)
             out = [PointCone(self.region_of_interest, cp.point_cone_eta, safe=cp.point_cone_safe)]
-        spot = self._landing(loc, ee, world)
         if spot is not None:
             self._spot = spot
             # anchored on the target plane itself (anchor 0): a narrow disk far from the start gives a flat
@@ -306,7 +334,7 @@ class MotionController:
             out.append(cone)
         return out
 
-    def _ahead(self, ee, world: WorldState) -> tuple[np.ndarray, float] | None:
+    def _ahead(self, ee, world: WorldState, then: ExecutedAction | None = None) -> tuple[np.ndarray, float] | None:
         """Centre and radius of the disk a relaxed hold heads for: above the place the next relaxed hold
         goes down into (the region's target disk, or the free disk of :meth:`_landing` when the region
         holds objects). An empty region's disk is widened by ``ahead_lean`` times the height the
@@ -317,7 +345,7 @@ class MotionController:
         the robot's axis cylinder W(l_z) closer than ``ahead_clearance``: sliding round the cylinder
         towards a disk is a local minimum, and the exact hold to the intermediate location (§3.3.2)
         is the way round."""
-        landing = self._next_landing(ee, world)
+        landing = self._next_landing(ee, world, then)
         if landing is None:
             return None
         loc, spot = landing
@@ -453,8 +481,8 @@ class MotionController:
     def _world_key(self, world: WorldState) -> tuple:
         """The part of the world this action's targets depend on (re-targeting only when it changes)."""
         kind, act = self.action.kind, self.action
-        if self.spec.relaxation is not None and self.spec.relaxation.region == A.REGION_COLUMN:
-            return ()  # a lift straight up from where the step began
+        if self.spec.relaxation is not None and self.spec.relaxation.region == A.REGION_LIFT:
+            return ()  # a lift up from where the step began
         if kind in (ActionKind.PRE_MOVE, ActionKind.MOVE, ActionKind.POST_PLACE_MOVE):
             return tuple(world.objects[act.object].ravel().tolist())
         if kind is ActionKind.HOLD:
@@ -575,6 +603,8 @@ class MotionController:
         round an obstacle for a while with its height nearly still, which is progress, not a local
         minimum; stalled means neither the error nor the end-effector moves."""
         p = self.params
+        if self._crossing is not None and self._crossing.distance(position) <= 0.0:
+            return "converged", f"{self.action}: crossed the plane {abs(self._crossing.offset):.3f} m high"
         lateral = self.spec.lateral_tolerance
         if norm <= p.error_norm and (lateral is None or math.hypot(err[0], err[1]) <= lateral):
             return "converged", f"{self.action}: converged, task error {norm:.4f} <= {p.error_norm}"

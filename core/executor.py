@@ -392,9 +392,9 @@ class Executor:
             self.world.set_gripper(False)
             self._phase_end = self.world.time + self.config.release_seconds
             return None
-        then = self.actions[self.index + 1] if self.index + 1 < len(self.actions) else None
+        then, later = (list(self.actions[self.index + 1 : self.index + 3]) + [None, None])[:2]
         try:
-            self.controller.begin(action, self.world.q, self.world_state(), then)
+            self.controller.begin(action, self.world.q, self.world_state(), then, later)
         except RegionFull as exc:
             return self._fail("region_full", f"{action}: {exc}")
         except (ControlError, KeyError, ValueError) as exc:

@@ -25,8 +25,10 @@ class PoseObjective:
     kind = "pose"
     size = 6
 
-    def __init__(self, position: np.ndarray, rotation: np.ndarray):
+    def __init__(self, position: np.ndarray, rotation: np.ndarray, weights=None):
         self.error = np.zeros(6)
+        self.weights = None if weights is None else np.asarray(weights, dtype=float).reshape(6, 1)
+        self._J = np.zeros((6, 6))
         self.set_target(position, rotation)
 
     def set_target(self, position: np.ndarray, rotation: np.ndarray) -> None:
@@ -38,7 +40,11 @@ class PoseObjective:
         """(x~, J): task error and Jacobian."""
         np.subtract(ee.position, self.position, out=self.error[:3])
         self.error[3:] = pin.log3(ee.rotation @ self._rot_t)
-        return self.error, ee.jacobian
+        if self.weights is None:
+            return self.error, ee.jacobian
+        self.error *= self.weights[:, 0]
+        np.multiply(self.weights, ee.jacobian, out=self._J)
+        return self.error, self._J
 
 
 class PlaneDistanceObjective:

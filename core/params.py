@@ -43,8 +43,17 @@ class ConstraintParams:
     point_cone_safe: float = 0.001
     # extra room (m) given to the region of interest at the start height so the start is strictly inside (ours)
     region_margin: float = 1e-3
-    # radius (m) of the vertical column a relaxed post-grasp hold or post-place move rises in (ours)
+    # radius (m) of the disk a relaxed hold heads for when its region moved out of the straight way before it had one
     column_radius: float = 0.025
+    # how much (m) a relaxed hold at level all shrinks the relaxed target on each side (ours): see Relaxation.inset
+    landing_inset: float = 0.005
+    # the lift cone of a relaxed post-grasp hold or post-place move (ours): radius (m) at the start, and how much (m)
+    # it widens per metre risen, so the base joint may start turning towards the next step while the arm rises
+    lift_radius: float = 0.005
+    lift_slope: float = 1.0
+    # weight of the height (and the rotation) against the horizontal distance in a crossing step's pose objective
+    # (ours): rising comes first, the turn towards the next step takes what the joint limits leave
+    lift_weight: float = 4.0
     # how far (m) above the object cylinders' cut plane a relaxed post-place move ends (ours; 0.01 let the exact
     # pre-move that follows overshoot the line-cone by 1.7 mrad on its way up)
     clear_margin: float = 0.02
@@ -57,7 +66,7 @@ class ConstraintParams:
     # (ours): circular regions 1.0 (the thesis tasks 5% faster); square ones 0: a pyramid trunk's planes have gain
     # square_eta = 1 (Table 6.2), and sliding down a leaning one throttled the descent to about 1/s (tasks 5% slower)
     ahead_lean: tuple[tuple[str, float], ...] = (("circle", 1.0), ("square", 0.0))
-    # gain of the point-cone of the relaxed steps other than the relaxed hold (column, cone trunk ahead) (ours)
+    # gain of the point-cone of the relaxed steps other than the relaxed hold (lift cone, cone trunk ahead) (ours)
     relaxed_region_eta: float = 50.0
     # held-object guard W(c_j^held) (ours, issue 9): cylinders of radius r_held + r_j + guard_margin around
     # every resting object, evaluated at the held object's centre, under a conical roof of this slope

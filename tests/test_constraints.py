@@ -57,6 +57,9 @@ def constraints():
         # a relaxed hold's cone trunk below a plane above the start (normal down, level "all")
         "point cone under a plane": (PointCone(ConeTrunk.around(Plane(np.array([0.0, 0.0, -1.0]), -0.5), [0.1, 0.3, 0], 0.0434,
                                                                 start, margin=0.02, anchor=0.009), 50.0), 50.0),
+        # a crossing step's lift cone: under its plane, widening upwards (tan phi < 0), 5 mm at the anchor
+        "lift cone": (PointCone(ConeTrunk(Plane(np.array([0.0, 0.0, -1.0]), -0.5), np.array([0.3, 0.2, 0.5]), 0.005, -1.0, 1.5),
+                                50.0, safe=0.001), 50.0),
     }
 
 
@@ -216,7 +219,10 @@ def test_objective_jacobians_match_finite_differences(robot):
         # a pose target close to the current pose, where d/dt log(R R_d^T) = w to first order
         pose = PoseObjective(ee.position + [0.1, 0.0, -0.05], ee.rotation @ pin_exp([1e-4, -2e-4, 1e-4]))
         held = PlaneDistanceObjective(Plane(np.array([0.0, 0.0, -1.0]), -0.3), rotation=ee.rotation @ pin_exp([2e-4, 1e-4, -1e-4]))
-        for obj, atol in ((plane, 1e-6), (pose, 1e-3), (held, 1e-3)):
+        # a crossing step's heading: height and rotation weighted against the horizontal distance
+        heading = PoseObjective(ee.position + [0.1, 0.0, -0.05], ee.rotation @ pin_exp([1e-4, -2e-4, 1e-4]),
+                                weights=(1.0, 1.0, 4.0, 4.0, 4.0, 4.0))
+        for obj, atol in ((plane, 1e-6), (pose, 1e-3), (held, 1e-3), (heading, 4e-3)):
             err, J = obj.evaluate(robot.forward(q))
             J = J.copy()
             fd = np.zeros_like(J)
@@ -227,7 +233,7 @@ def test_objective_jacobians_match_finite_differences(robot):
                 down = obj.evaluate(robot.forward(q - dq))[0].copy()
                 fd[:, i] = (up - down) / (2 * h)
             assert np.allclose(J, fd, atol=atol)
-            if obj is pose:
+            if obj is pose or obj is heading:
                 assert np.allclose(J[:3], fd[:3], atol=1e-6)  # the position part is exact
             if obj is held:
                 assert np.allclose(J[:1], fd[:1], atol=1e-6)  # the distance row is exact

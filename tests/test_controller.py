@@ -239,58 +239,98 @@ def test_table_4_1_covers_every_action():
         for level in ("place", "all"):
             relaxed = spec.at(level)
             assert set(spec.constraints) <= set(relaxed.constraints), f"{kind.title} at {level} drops a constraint"
-            assert (relaxed.objective == "plane") == (relaxed.relaxation is not None)
+            assert (relaxed.objective in ("plane", "crossing")) == (relaxed.relaxation is not None)
     assert [k for k in ActionKind if TABLE_4_1[k].at("place").objective == "plane"] == [ActionKind.RELAXED_HOLD]
-    assert {k for k in ActionKind if TABLE_4_1[k].at("all").objective == "plane"} == {
-        ActionKind.POST_GRASP_HOLD, ActionKind.HOLD, ActionKind.RELAXED_HOLD, ActionKind.POST_PLACE_MOVE}
+    assert {k for k in ActionKind if TABLE_4_1[k].at("all").objective == "plane"} == {ActionKind.HOLD, ActionKind.RELAXED_HOLD}
+    assert {k for k in ActionKind if TABLE_4_1[k].at("all").objective == "crossing"} == {
+        ActionKind.POST_GRASP_HOLD, ActionKind.POST_PLACE_MOVE}
     assert TABLE_4_1[ActionKind.MOVE].at("all") == TABLE_4_1[ActionKind.MOVE]  # the grasp stays exact
     with pytest.raises(ValueError, match="unknown relax level 'some'"):
         TABLE_4_1[ActionKind.HOLD].at("some")
 
 
-def test_relaxed_lift_rises_in_its_column_to_the_exact_height(robot):
-    """Post-grasp hold at level all: distance to the plane of the exact pose's height, inside a
-    vertical column around the start; it ends at that height, within the column, pointing down."""
-    scene = small_scene()
-    world = holding(scene)
-    src = world.region("src")
-    grasp = ik(robot, src + [0, 0, scene.robot.grasp_height], pointing_down(0.0), HOME)
-    world.objects["cup"][:3, 3] = src + [0, 0, world.object_size / 2]
-    ctrl = MotionController(scene, robot, params=ControllerParams(relax="all"))
-    q, res, samples = run(ctrl, ExecutedAction(ActionKind.POST_GRASP_HOLD, "cup", "src"), grasp, world)
-    assert res.status == "converged", res.message
-    roi = ctrl.region_of_interest
-    assert isinstance(roi, ConeTrunk) and roi.tan_phi == 0.0
-    exact_z = src[2] + world.object_size + scene.robot.approach_height
-    assert abs(samples[-1]["p"][2] - exact_z) <= ctrl.params.error_norm + 1e-9
+def _in_lift_cone(ctrl, samples):
+    """Every sample inside the step's lift cone: lift_radius at the start, widening by lift_slope per metre risen."""
+    roi, start = ctrl.region_of_interest, samples[0]["p"]
+    assert isinstance(roi, ConeTrunk) and roi.tan_phi == -ctrl.cp.lift_slope
     for s in samples:
+        allowed = ctrl.cp.lift_radius + ctrl.cp.lift_slope * max(s["p"][2] - start[2], 0.0)
+        assert np.linalg.norm(s["p"][:2] - start[:2]) <= allowed + TOL
         assert roi.side_distance(s["p"]) >= -TOL
-        assert np.linalg.norm(s["p"][:2] - src[:2]) <= ctrl.cp.column_radius + TOL
-    assert float(samples[-1]["approach"] @ DOWN) > np.cos(0.02)
 
 
-def test_relaxed_post_place_move_rises_in_its_column_to_the_clear_height(robot):
-    """Post-place move at level all: straight up from the placed object, inside a vertical column, to
-    the plane clear_margin above the object cylinders' cut plane (eq. 4.10, measured from the placed
-    object's base), below the exact pose's height; every object cylinder is then below it."""
+def _azimuth(p):
+    return float(np.arctan2(p[1], p[0]))
+
+
+def test_relaxed_lift_turns_towards_the_carry_while_it_rises_in_its_lift_cone(robot):
+    """Post-grasp hold at level all, a plane crossed on the way: it heads where the hold after it goes
+    (the disk above the destination), inside a cone that widens as it rises, and ends as it crosses
+    the exact pose's height; the base joint has turned towards the destination by then. With no step
+    after it, the same step goes straight up."""
+    scene = small_scene()
+    src, dst = WorldState.initial(scene).region("src"), WorldState.initial(scene).region("dst")
+    grasp = ik(robot, src + [0, 0, scene.robot.grasp_height], pointing_down(0.0), HOME)
+    exact_z = src[2] + 0.08 + scene.robot.approach_height
+    lift = ExecutedAction(ActionKind.POST_GRASP_HOLD, "cup", "src")
+    ctrl = MotionController(scene, robot, params=ControllerParams(relax="all"))
+    world = holding(scene)
+    ctrl.begin(lift, grasp, world, ExecutedAction(ActionKind.HOLD, "cup", "inter"), ExecutedAction(ActionKind.RELAXED_HOLD, "cup", "dst"))
+    samples, q = [], grasp
+    for _ in range(2000):
+        res = ctrl.step(q, world)
+        ee = robot.forward(q)
+        samples.append(dict(p=ee.position.copy(), approach=ee.approach.copy(), q=q.copy(), d=dict(res.distances)))
+        if res.done:
+            break
+        q = q + res.qdot * ctrl.params.period
+    assert res.status == "converged" and "crossed" in res.message, res.message
+    check_safe(robot, samples)
+    _in_lift_cone(ctrl, samples)
+    end = robot.forward(q).position
+    assert end[2] >= exact_z - 1e-9 and all(s["p"][2] < exact_z for s in samples[:-1])
+    turned = _azimuth(end) - _azimuth(src)
+    assert np.sign(turned) == np.sign(_azimuth(dst) - _azimuth(src)) and abs(turned) > 0.05
+    assert float(robot.forward(q).approach @ DOWN) > np.cos(0.05)  # held down (weighted against the turn)
+    # no step after it: up to the same height, heading for the exact pose above the start
+    alone = MotionController(scene, robot, params=ControllerParams(relax="all"))
+    q, res, samples = run(alone, lift, grasp, holding(scene))
+    assert res.status == "converged", res.message
+    _in_lift_cone(alone, samples)
+    assert samples[-1]["p"][2] >= exact_z - 1e-9
+    assert np.linalg.norm(samples[-1]["p"][:2] - src[:2]) < 0.02
+
+
+def test_relaxed_post_place_move_heads_for_the_next_object_and_crosses_the_clear_height(robot):
+    """Post-place move at level all: up from the placed object inside its lift cone, heading for the
+    next pre-move's pose above the next object, keeping the rotation the place left; it ends as it
+    crosses the plane clear_margin above the object cylinders' cut plane (eq. 4.10), which is lower
+    than the exact pose. The exact row at level place stays the thesis's: up to the approach pose."""
     scene = small_scene()
     world = WorldState.initial(scene)
-    src = world.region("src")
+    src, other = world.region("src"), world.region("other")
     place = ik(robot, src + [0, 0, scene.robot.grasp_height], pointing_down(0.0), HOME)
     ctrl = MotionController(scene, robot, params=ControllerParams(relax="all"))
-    q, res, samples = run(ctrl, ExecutedAction(ActionKind.POST_PLACE_MOVE, "cup", "src"), place, world)
-    assert res.status == "converged", res.message
+    ctrl.begin(ExecutedAction(ActionKind.POST_PLACE_MOVE, "cup", "src"), place, world, ExecutedAction(ActionKind.PRE_MOVE, "box", "other"))
+    samples, q = [], place
+    for _ in range(2000):
+        res = ctrl.step(q, world)
+        ee = robot.forward(q)
+        samples.append(dict(p=ee.position.copy(), approach=ee.approach.copy(), q=q.copy(), d=dict(res.distances), R=ee.rotation.copy()))
+        if res.done:
+            break
+        q = q + res.qdot * ctrl.params.period
+    assert res.status == "converged" and "crossed" in res.message, res.message
     check_safe(robot, samples)
-    roi = ctrl.region_of_interest
-    assert isinstance(roi, ConeTrunk) and roi.tan_phi == 0.0
+    _in_lift_cone(ctrl, samples)
     clear_z = world.object_base("cup")[2] + ctrl.cp.object_cut_height + ctrl.cp.clear_margin
     assert clear_z < world.object_top("cup")[2] + scene.robot.approach_height  # lower than the exact pose
-    assert abs(samples[-1]["p"][2] - clear_z) <= ctrl.params.error_norm + 1e-9
-    for s in samples:
-        assert roi.side_distance(s["p"]) >= -TOL
-        assert np.linalg.norm(s["p"][:2] - src[:2]) <= ctrl.cp.column_radius + TOL
-    assert float(samples[-1]["approach"] @ DOWN) > np.cos(0.02)
-    # the exact row stays as it was at level place (the thesis): up to the approach pose
+    end = robot.forward(q)
+    assert end.position[2] >= clear_z - 1e-9
+    turned = _azimuth(end.position) - _azimuth(src)
+    assert np.sign(turned) == np.sign(_azimuth(other) - _azimuth(src)) and abs(turned) > 0.02
+    tilt = pin.log3(end.rotation @ samples[0]["R"].T)
+    assert np.linalg.norm(tilt) < 0.02  # the rotation the place left
     exact = MotionController(scene, robot, params=ControllerParams(relax="place"))
     q, res, samples = run(exact, ExecutedAction(ActionKind.POST_PLACE_MOVE, "cup", "src"), place, world)
     assert res.status == "converged" and exact.region_of_interest is None
