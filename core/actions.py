@@ -96,6 +96,7 @@ PLANE_TARGET = "target"  # grasp_height above the region centre (the held object
 PLANE_LIFT = "lift"  # through the exact step's pose target, horizontal
 PLANE_CLEAR = "clear"  # clear_margin above the object cylinders' cut plane, at most PLANE_LIFT's height
 PLANE_SAFE = "safe"  # the height of the intermediate location inter
+PLANE_CARRY = "carry"  # carry_height into a whole empty target, the height of inter into a region that holds objects
 # regions of interest of relaxed steps
 REGION_TARGET = "target"  # the relaxed target square (pyramid trunk) or disk (cone trunk) of §6.3.1
 REGION_AHEAD = "ahead"  # cone trunk over the next relaxed hold's target disk
@@ -162,7 +163,7 @@ TABLE_4_1: dict[ActionKind, ActionSpec] = {
                                            relaxed=ActionSpec("crossing", _RELAXED_CARRY, EXCLUDE_HELD, relaxation=_LIFT)),
     ActionKind.HOLD: ActionSpec("pose", _CARRY, EXCLUDE_HELD, turn_for_landing=True,
                                 relaxed=ActionSpec("plane", _RELAXED_CARRY, EXCLUDE_HELD,
-                                                   relaxation=Relaxation(PLANE_SAFE, REGION_AHEAD, keep_orientation=True))),
+                                                   relaxation=Relaxation(PLANE_CARRY, REGION_AHEAD, keep_orientation=True))),
     ActionKind.RELAXED_HOLD: ActionSpec("plane", _RELAXED_CARRY, EXCLUDE_HELD, relaxation=Relaxation(PLANE_TARGET, REGION_TARGET),
                                         relaxed=ActionSpec("plane", _RELAXED_CARRY, EXCLUDE_HELD,
                                                            relaxation=Relaxation(PLANE_TARGET, REGION_TARGET, inset=True))),
@@ -332,14 +333,15 @@ def target_plane(location: str, world: WorldState, scene) -> Plane:
 
 
 def relaxed_plane(relaxation: Relaxation, action, world: WorldState, scene, ee: EndEffector,
-                  start: EndEffector, constraint_params: ConstraintParams | None = None) -> Plane:
+                  start: EndEffector, constraint_params: ConstraintParams | None = None, low: bool = False) -> Plane:
     """The horizontal target plane of a relaxed step, its normal pointing to the side the step starts on.
 
     ``target``: :func:`target_plane`; ``lift``: through the exact step's pose target (eq. 4.24 with
     the height of Table 4.1's pose); ``clear``: ``clear_margin`` above the cut plane of the object
     cylinders (eq. 4.10: ``object_cut_height`` above the base of the object the step leaves, which
     lies ``approach_height + l`` below the exact pose), at most the exact pose's height; ``safe``: at
-    the height of the intermediate location.
+    the height of the intermediate location; ``carry``: :func:`carry_height` if ``low`` (the relaxed
+    hold after it lands in a whole target), else the height of the intermediate location.
     """
     rule = relaxation.plane
     if rule == PLANE_TARGET:
@@ -350,12 +352,27 @@ def relaxed_plane(relaxation: Relaxation, action, world: WorldState, scene, ee: 
             cp = constraint_params or ConstraintParams()
             base = height - scene.robot.approach_height - world.object_size
             height = min(height, base + cp.object_cut_height + cp.clear_margin)
-    elif rule == PLANE_SAFE:
+    elif rule == PLANE_SAFE or (rule == PLANE_CARRY and not low):
         height = float(np.asarray(world.regions.get("inter", scene.robot.inter), dtype=float)[2])
+    elif rule == PLANE_CARRY:
+        height = carry_height(world, scene, constraint_params)
     else:
         raise ValueError(f"unknown relaxed plane {rule!r}")
     up = 1.0 if start.position[2] >= height else -1.0
     return Plane(np.array([0.0, 0.0, up]), up * height)
+
+
+def carry_height(world: WorldState, scene, constraint_params: ConstraintParams | None = None) -> float:
+    """Height of the plane a relaxed hold carries an object at into an empty region (ours):
+    ``carry_rise`` above the exact post-grasp pose (``approach_height`` above the top of an object
+    resting on the table), never above the intermediate location ``inter`` (§3.3.2). Any higher
+    only makes the relaxed hold that follows go farther down; the resting objects' cylinders W(c_j)
+    and guards W(c_j^held) keep the carry clear of them at any height. Into a region that holds
+    objects the carry stays at ``inter``'s height: the narrow cone over the free disk, set up from
+    lower down, is flat, and the tidy scene's cup slipped from the fingers on its way down one."""
+    cp = constraint_params or ConstraintParams()
+    inter = float(np.asarray(world.regions.get("inter", scene.robot.inter), dtype=float)[2])
+    return min(inter, scene.table_top + world.object_size + scene.robot.approach_height + cp.carry_rise)
 
 
 def cylinder_objects(spec: ActionSpec, obj: str, world: WorldState) -> list[str]:

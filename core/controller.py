@@ -249,7 +249,10 @@ class MotionController:
         if then is not None and then.kind is ActionKind.HOLD:
             inter = np.asarray(world.regions.get("inter", scene.robot.inter), dtype=float)
             ahead = self._ahead(ee, world, self.later) if TABLE_4_1[then.kind].at(self.params.relax).relaxation else None
-            return inter.copy() if ahead is None else np.array([ahead[0][0], ahead[0][1], inter[2]])
+            if ahead is None:
+                return inter.copy()
+            height = A.carry_height(world, scene, self.cp) if self._lands_whole(ee, world, self.later) else inter[2]
+            return np.array([ahead[0][0], ahead[0][1], height])
         act = self.action
         return pose_target(act.kind, act.object, act.location, world, scene, ee, self._start)[0].copy()
 
@@ -290,7 +293,14 @@ class MotionController:
         return []
 
     def _plane(self, world: WorldState, ee):
-        return relaxed_plane(self.spec.relaxation, self.action, world, self.scene, ee, self._start, self.cp)
+        low = self.spec.relaxation.plane == A.PLANE_CARRY and self._lands_whole(ee, world)
+        return relaxed_plane(self.spec.relaxation, self.action, world, self.scene, ee, self._start, self.cp, low)
+
+    def _lands_whole(self, ee, world: WorldState, then: ExecutedAction | None = None) -> bool:
+        """Whether the next relaxed hold (``then``, by default the action after this) puts its object
+        down in the whole target, no free disk of a region that holds objects (:meth:`_landing`)."""
+        landing = self._next_landing(ee, world, then)
+        return landing is not None and landing[1] is None
 
     def _region(self, action, ee, world) -> list:
         """The region of interest of a relaxed step (§5.4), set up from ``ee`` (eqs. 4.13-4.15), and its
@@ -351,8 +361,7 @@ class MotionController:
         loc, spot = landing
         if spot is None:  # the target disk, widened by the lean: the relaxed hold then goes down and on together
             goal, radius = world.region(loc), min(self.scene.target_radius_of(loc), self.scene.target_side_of(loc) / 2.0)
-            safe = float(np.asarray(world.regions.get("inter", self.scene.robot.inter), dtype=float)[2])
-            drop = max(safe - float(A.target_plane(loc, world, self.scene).offset), 0.0)
+            drop = max(A.carry_height(world, self.scene, self.cp) - float(A.target_plane(loc, world, self.scene).offset), 0.0)
             radius += dict(self.cp.ahead_lean)[self.scene.region_shape] * drop
         else:  # half the free disk: the relaxed hold then starts well inside its own cone and goes straight down
             goal, radius = spot.center, spot.radius / 2.0

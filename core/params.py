@@ -54,6 +54,9 @@ class ConstraintParams:
     # weight of the height (and the rotation) against the horizontal distance in a crossing step's pose objective
     # (ours): rising comes first, the turn towards the next step takes what the joint limits leave
     lift_weight: float = 4.0
+    # how far (m) above the exact post-grasp pose a relaxed hold carries an object into an empty region (ours; at most
+    # inter's height): of 0.03-0.10, 0.05 took the least time (python -m core.bench execution)
+    carry_rise: float = 0.05
     # how far (m) above the object cylinders' cut plane a relaxed post-place move ends (ours; 0.01 let the exact
     # pre-move that follows overshoot the line-cone by 1.7 mrad on its way up)
     clear_margin: float = 0.02
