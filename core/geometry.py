@@ -240,6 +240,9 @@ class ConeTrunk:
     already above the target disk (R <= r) gives tan(phi) = 0: a vertical cylinder of radius r.
     As for :class:`PyramidTrunk`, the target disk is the cross-section at ``anchor`` above the target
     plane (``anchor = 0``: the thesis's literal set-up), so R'(h_c) = r + tan(phi) (h_c - anchor).
+    A negative tan(phi) is a *lift cone* (ours, a crossing step of relax level ``all``): below a plane
+    the end-effector rises to, radius r at the start (``anchor`` below the plane), widening as it
+    rises; its mesh ends at the start.
     """
 
     target_plane: Plane
@@ -302,7 +305,7 @@ class ConeTrunk:
         t = np.linspace(0.0, 2 * np.pi, segments, endpoint=False)
         ring = np.cos(t)[:, None] * a + np.sin(t)[:, None] * b
         h0 = self.bottom
-        h1 = max(height, h0 + 1e-6)
+        h1 = max(height if self.tan_phi >= 0 else min(height, self.anchor), h0 + 1e-6)  # a lift cone: down to its start
         bottom = self.center + h0 * n + max(self.radius_at(h0), 1e-6) * ring
         top = self.center + h1 * n + max(self.radius_at(h1), 1e-6) * ring
         return _prism_mesh(bottom, top)

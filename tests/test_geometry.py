@@ -104,3 +104,16 @@ def test_bad_sizes_are_refused():
         PyramidTrunk.around(TABLE, [0, 0, 0], 0.0, [0, 0, 1])
     with pytest.raises(ValueError, match="radius must be positive"):
         ConeTrunk.around(TABLE, [0, 0, 0], -1.0, [0, 0, 1])
+
+
+def test_a_lift_cone_widens_as_it_rises_and_its_mesh_ends_at_the_start():
+    """A ConeTrunk with tan(phi) < 0 under a plane the end-effector rises to: radius r at the start,
+    r + slope * rise above it; the drawn mesh spans from the plane down to the start only."""
+    plane = Plane(np.array([0.0, 0.0, -1.0]), -0.2)  # z = 0.2, normal towards the start below
+    start = np.array([0.3, 0.1, 0.06])
+    lift = ConeTrunk(plane, plane.project(start), 0.005, -1.0, plane.distance(start))
+    assert lift.radius_at(plane.distance(start)) == pytest.approx(0.005)
+    assert lift.contains(start + [0.004, 0.0, 0.0]) and not lift.contains(start + [0.006, 0.0, 0.0])
+    assert lift.contains(start + [0.0, 0.054, 0.05]) and not lift.contains(start + [0.0, 0.056, 0.05])
+    vertices, _ = lift.mesh()
+    assert vertices[:, 2].max() == pytest.approx(0.2) and vertices[:, 2].min() == pytest.approx(0.06)
