@@ -110,7 +110,7 @@ class PlaneKeepOut(TwistRows):
         return tuple(Plane(n.copy(), float(d - self.safe)) for n, d in zip(self.normals, self.offsets))
 
     def rows(self, ee, G, lower, upper):
-        np.dot(self.normals, ee.position, out=self.values)
+        self.normals.dot(ee.position, out=self.values)  # the method: np.dot's dispatch costs more than the product
         np.subtract(self.values, self.offsets, out=self.values)  # d~ = d - d_safe
         if G is not self._written:  # -J_{p,n} = -n^T J_p: constant while the planes stay
             G[:, :3] = self._minus_normals
@@ -187,7 +187,7 @@ class ObjectCylinders(TwistRows):
         )
 
     def rows(self, ee, G, lower, upper):
-        G[:, :3] = self._gradients(ee.position.tolist(), upper)
+        G[:, :3] = self._gradients(ee.xyz, upper)
         lower.fill(-INF)
 
     def _gradients(self, point, upper) -> list[tuple[float, float, float]]:
@@ -256,10 +256,10 @@ class HeldObjectGuard(ObjectCylinders):
         return ee.position + ee.rotation @ self.offset
 
     def rows(self, ee, G, lower, upper):
-        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = ee.rotation.tolist()  # plain floats: every step
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = ee.frame  # plain floats: every step
         ox, oy, oz = self._o
         vx, vy, vz = r00 * ox + r01 * oy + r02 * oz, r10 * ox + r11 * oy + r12 * oz, r20 * ox + r21 * oy + r22 * oz  # R o
-        px, py, pz = ee.position.tolist()
+        px, py, pz = ee.xyz
         # over the twist, g^T J_c = g^T J_p - g^T [R o]x J_w = [g; (R o) x g]^T [J_p; J_w]
         G[:] = [(gx, gy, gz, vy * gz - vz * gy, vz * gx - vx * gz, vx * gy - vy * gx)
                 for gx, gy, gz in self._gradients((px + vx, py + vy, pz + vz), upper)]
@@ -302,7 +302,7 @@ class RobotAxisCylinder(TwistRows):
         return Cylinder(Line.through(self.base, (0, 0, 1)), self.radius)
 
     def rows(self, ee, G, lower, upper):
-        px, py, _ = ee.position.tolist()
+        px, py, _ = ee.xyz
         rx, ry = px - self._bx, py - self._by
         D = rx * rx + ry * ry
         self.values[0] = math.sqrt(D) - self.radius
@@ -387,7 +387,7 @@ class ApproachCone(TwistRows):
         return self.axis, self.angle
 
     def rows(self, ee, G, lower, upper):
-        ax, ay, az = ee.rotation[:, 0].tolist()  # approach axis a
+        (ax, _, _), (ay, _, _), (az, _, _) = ee.frame  # approach axis a: the first column
         tx, ty, tz = self._t
         c = ax * tx + ay * ty + az * tz
         self.values[0] = self.angle - math.acos(min(1.0, max(-1.0, c)))
@@ -442,7 +442,7 @@ class PointCone(TwistRows):
         return self.trunk
 
     def rows(self, ee, G, lower, upper):
-        px, py, pz = ee.position.tolist()
+        px, py, pz = ee.xyz
         nx, ny, nz = self._nt
         vx, vy, vz = px - self._ct[0], py - self._ct[1], pz - self._ct[2]
         along = vx * nx + vy * ny + vz * nz
@@ -522,8 +522,11 @@ class JointBox:
     The same bounds as starting from an unbounded box and tightening it with each limit in turn,
     max(k (q_min' - q) / T, -qdot_max) <= qdot <= min(k (q_max' - q) / T, qdot_max), optionally
     intersected with the acceleration bound |qdot - qdot_prev| <= dv (ours, see
-    :class:`core.params.ControllerParams`). In plain floats: six joints, every control period (a numpy
-    call costs about as much as the whole loop).
+    :class:`core.params.ControllerParams`), and already as the QP takes a box
+    (:attr:`core.qp.ControlQP.box_ready`): upper >= lower (where the position limit asks for more
+    than the velocity limit allows, the velocity limit wins: upper = lower), no bound beyond +-INF,
+    and finite with finite velocity limits (:attr:`finite`). In plain floats: six joints, every control period (a numpy call costs about as much as the
+    whole loop).
     """
 
     name = "W(q) & W(qdot)"
@@ -531,18 +534,26 @@ class JointBox:
     def __init__(self, position: JointPositionLimits, velocity: JointVelocityLimits):
         self.position, self.velocity = position, velocity
         self._joints = list(zip(position._rates.tolist(), position._rate_lower.tolist(), position._rate_upper.tolist(),
-                                velocity._minus.tolist(), velocity.limit.tolist()))
+                                np.maximum(velocity._minus, -INF).tolist(), np.minimum(velocity.limit, INF).tolist()))
+        self.finite = bool(np.all(velocity.limit < INF))
+        """Whether every box it writes is finite (the velocity limits are): what
+        :attr:`core.qp.ControlQP.box_ready` asks for."""
 
     def write(self, q, lower, upper, previous=None, dv: float | None = None):
         """Overwrite ``lower`` and ``upper`` with the box at ``q``; with ``previous`` and ``dv``, also
-        lower = max(lower, min(previous - dv, upper)), then upper = min(upper, max(previous + dv, lower))."""
+        lower = max(lower, min(previous - dv, upper)), then upper = min(upper, max(previous + dv, lower));
+        last upper = max(upper, lower)."""
         lo, hi = [], []  # comparisons, not min()/max(): a builtin call costs more than the arithmetic
         if dv is None:
             for qi, (k, a, b, vmin, vmax) in zip(q.tolist(), self._joints):
                 kq = k * qi
                 l, h = a - kq, b - kq
-                lo.append(l if l > vmin else vmin)
-                hi.append(h if h < vmax else vmax)
+                if l < vmin:
+                    l = vmin
+                if h > vmax:
+                    h = vmax
+                lo.append(l)
+                hi.append(h if h > l else l)
         else:
             for qi, pi, (k, a, b, vmin, vmax) in zip(q.tolist(), previous.tolist(), self._joints):
                 kq = k * qi
@@ -562,6 +573,6 @@ class JointBox:
                 if t < h:
                     h = t
                 lo.append(l)
-                hi.append(h)
+                hi.append(h if h > l else l)
         lower[:] = lo
         upper[:] = hi

@@ -24,6 +24,7 @@ boundaries by up to 3 mrad / 2 mm; and the relaxed region of interest is centred
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -68,6 +69,37 @@ class RegionFull(ControlError):
     """A relaxed hold into a region whose free space cannot take the held object (issue 9)."""
 
 
+class SignedDistances(Mapping[str, float]):
+    """The signed distances of a step's constraints by label (positive = safe), read-only.
+
+    The dict is built on first use: the control loop itself never reads a step's distances (a trace
+    and the viewer do), and building it costs more than the copy of the values kept for it.
+    """
+
+    __slots__ = ("_labels", "_values", "_dict")
+
+    def __init__(self, labels: Sequence[str], values: Sequence[float]):
+        self._labels, self._values, self._dict = labels, values, None
+
+    def _items(self) -> dict[str, float]:
+        d = self._dict
+        if d is None:
+            d = self._dict = dict(zip(self._labels, self._values))
+        return d
+
+    def __getitem__(self, label: str) -> float:
+        return self._items()[label]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._items())
+
+    def __len__(self) -> int:
+        return len(self._items())
+
+    def __repr__(self) -> str:
+        return repr(self._items())
+
+
 @dataclass
 class StepResult:
     """Outcome of one control step."""
@@ -75,7 +107,7 @@ class StepResult:
     qdot: np.ndarray
     status: str
     task_error: float
-    distances: dict[str, float] = field(default_factory=dict)
+    distances: Mapping[str, float] = field(default_factory=dict)
     message: str = ""
 
     @property
@@ -113,6 +145,7 @@ class MotionController:
         self._qp: ControlQP | None = None
         self._qdot_prev = np.zeros(6)  # last commanded joint velocity, kept across actions
         self._tmp6 = np.zeros(6)
+        self._cylinder_poses = self._guard_poses = None  # the object poses last read (bytes), _refresh
 
     # ---- set-up --------------------------------------------------------------------------------
     def begin(self, action: ExecutedAction, q: np.ndarray, world: WorldState, then: ExecutedAction | None = None,
@@ -404,11 +437,11 @@ class MotionController:
             dx, dy, dz = 0.0, 0.0, -drop
         else:
             (_, _, _, tx), (_, _, _, ty), (_, _, _, tz), _ = T.tolist()
-            px, py, pz = ee.position.tolist()
+            px, py, pz = ee.xyz
             dx, dy, dz = tx - px, ty - py, tz - pz
         if math.hypot(dx, dy, dz + drop) > l:
             dx, dy, dz = 0.0, 0.0, -drop
-        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = ee.rotation.tolist()
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = ee.frame
         return [r00 * dx + r10 * dy + r20 * dz, r01 * dx + r11 * dy + r21 * dz, r02 * dx + r12 * dy + r22 * dz]
 
     def _landing(self, location: str, ee, world: WorldState) -> FreeSpot | None:
@@ -505,14 +538,28 @@ class MotionController:
         return ()
 
     def _refresh(self, world: WorldState, ee) -> None:
-        """Follow moving objects and regions: targets and constraint geometry from the current world."""
+        """Follow moving objects and regions: targets and constraint geometry from the current world.
+
+        The object poses are compared as bytes first (a 4x4 pose's ``tobytes`` costs a sixth of its
+        ``tolist``): in a still world the bases are not computed again."""
+        objects = world.objects
         if self._cylinders is not None:
-            bases = self._bases(world)
-            if bases != self._cylinder_bases:  # the objects moved (every step in MuJoCo, not at all in a still world)
-                self._cylinders.set_bases(bases)
-                self._cylinder_bases = bases
+            poses = [objects[n].tobytes() for n in self._cyl_names]
+            if poses != self._cylinder_poses or self._cylinder_bases is None:  # None: the action's first step
+                self._cylinder_poses = poses
+                bases = self._bases(world)
+                if bases != self._cylinder_bases:  # the objects moved (every step in MuJoCo, not at all in a still world)
+                    self._cylinders.set_bases(bases)
+                    self._cylinder_bases = bases
         if self._guard is not None:
-            bases = self._cylinder_bases if self._guard_on_cylinders else self._bases(world, self._guard.objects)
+            if self._guard_on_cylinders:
+                bases = self._cylinder_bases
+            else:
+                poses = [objects[n].tobytes() for n in self._guard.objects]
+                bases = self._guard_bases
+                if poses != self._guard_poses or bases is None:
+                    self._guard_poses = poses
+                    bases = self._bases(world, self._guard.objects)
             if bases != self._guard_bases:
                 self._guard.set_bases(bases)
                 self._guard_bases = bases
@@ -559,26 +606,31 @@ class MotionController:
         err, J = self.objective.evaluate(ee)
         qp, p = self._qp, self.params
         H, g, Jt = qp.H, qp.g, J.T
-        np.dot(Jt, J, out=H)
+        # ndarray.dot, not np.dot: the function's dispatch costs half as much again as a 6x6 product
+        Jt.dot(J, out=H)
         np.add(H, self._regularise, out=H)  # H = J^T J + lambda I (+ mu I)
-        np.dot(Jt, err, out=g)
+        Jt.dot(err, out=g)
         np.multiply(g, self._gain, out=g)  # g = eta J^T x~
         if p.smoothing:  # + mu ||qdot - qdot_prev||^2
             g -= p.smoothing * self._qdot_prev
         for c, G, lo, hi in self._views:
             c.rows(ee, G, lo, hi)
-        np.dot(self._twist, ee.jacobian, out=qp.W)
+        self._twist.dot(ee.jacobian, out=qp.W)
+        qp.box_ready = self._box is not None and self._box.finite  # JointBox writes the box as the QP takes it
         if p.max_acceleration and self._box is not None:
             # cannot slow down in time within the bound: widen it step by step, last drop it (this step only)
+            solve = qp.solve
             for dv in self._widened_dv:  # max_acceleration * T times each ACCELERATION_WIDENING factor
                 self._box.write(q, qp.box_lo, qp.box_hi, self._qdot_prev, dv)  # W(q), W(qdot) and the bound
-                res = qp.solve()
+                res = solve()
                 if res.status == "solved":
                     break
+                solve = qp.resolve  # the same rows, a wider box
         elif p.max_acceleration:
             self._joint_box(q)
             lo, hi, t = qp.box_lo, qp.box_hi, self._tmp6
             prev = self._qdot_prev
+            solve = qp.solve
             for dv in self._widened:  # max_acceleration * T times each ACCELERATION_WIDENING factor, as arrays
                 if dv is not None:  # lo = max(lo, min(prev - dv, hi)), then hi = min(hi, max(prev + dv, lo))
                     np.subtract(prev, dv, out=t)
@@ -587,9 +639,10 @@ class MotionController:
                     np.add(prev, dv, out=t)
                     np.maximum(t, lo, out=t)
                     np.minimum(hi, t, out=hi)
-                res = qp.solve()
+                res = solve()
                 if res.status == "solved":
                     break
+                solve = qp.resolve  # the same rows, a wider box
                 self._joint_box(q)  # the box again for the next, wider try
         else:
             self._joint_box(q)
@@ -597,15 +650,15 @@ class MotionController:
         self.steps += 1
         e = err.tolist()
         norm = math.hypot(*e)
-        distances = self.distances()
+        distances = SignedDistances(self._labels, self._distance_values.tolist())
         if res.status != "solved":
             why = self._infeasibility() if res.status == "infeasible" else res.message
             return StepResult(np.zeros(6), res.status, norm, distances, f"{self.action}: QP {res.status} at step {self.steps}: {why}")
         self._qdot_prev[:] = res.x
-        status, message = self._stop(e, norm, ee.position)
+        status, message = self._stop(e, norm, ee.xyz)
         return StepResult(res.x, status, norm, distances, message)  # res.x is the QP's own copy
 
-    def _stop(self, err: list[float], norm: float, position: np.ndarray) -> tuple[str, str]:
+    def _stop(self, err: list[float], norm: float, position: list[float]) -> tuple[str, str]:
         """Table 6.3's stop criteria: converged at the error norm, stalled when the task error changes
         less than the stability threshold for ``stability_count`` steps. A distance-to-plane step also
         counts the end-effector's own motion as change (ours): riding a region's boundary it may slide
@@ -619,10 +672,9 @@ class MotionController:
             return "converged", f"{self.action}: converged, task error {norm:.4f} <= {p.error_norm}"
         change = math.dist(err, self._prev) if self.steps > 1 else math.inf
         if self._track_motion:
-            here = position.tolist()
             if self.steps > 1:
-                change = max(change, math.dist(here, self._prev_position))
-            self._prev_position = here
+                change = max(change, math.dist(position, self._prev_position))
+            self._prev_position = position
         self._prev = err
         self._stable = self._stable + 1 if change < self._stability else 0
         if self._stable >= p.stability_count:

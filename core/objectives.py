@@ -73,9 +73,9 @@ class PlaneDistanceObjective:
 
     def evaluate(self, ee: EndEffector) -> tuple[np.ndarray, np.ndarray]:
         nx, ny, nz = self._nt
-        px, py, pz = ee.position.tolist()
+        px, py, pz = ee.xyz
         self.error[0] = nx * px + ny * py + nz * pz - self._d - self.desired
-        np.dot(self._n, ee.jacobian[:3], out=self._J0)
+        self._n.dot(ee.jacobian[:3], out=self._J0)  # the method: np.dot's dispatch costs more than the product
         if self._rot_t is not None:
             self.error[1:] = pin.log3(ee.rotation @ self._rot_t)
             self._J[1:] = ee.jacobian[3:]

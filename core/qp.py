@@ -96,7 +96,6 @@ class ControlQP:
         self._Px = np.zeros(len(rows))
         self._Ax = np.zeros(n * (n + n_rows))
         self._Ax_columns = self._Ax.reshape(n, n + n_rows)  # CSC values: the dense columns one after the other
-        self._A_columns = self._Aall.T
         self._osqp = None
         self.fallbacks = 0  # OSQP solves finished by DAQP
         # numpy takes a Python float argument at a cost (~0.3 us a call): the constants as arrays
@@ -106,26 +105,48 @@ class ControlQP:
         self._row_minus_big = -self._row_big
         self._finite_lo = np.zeros(n_rows, dtype=bool)
         self._finite_hi = np.zeros(n_rows, dtype=bool)
-        # the bounds OSQP is handed (:meth:`_osqp_bounds`) and what finding the redundant rows needs
+        # the bounds OSQP is handed (:meth:`_osqp_data`) and what finding the redundant rows needs
         self._osqp_lu = np.zeros((2, n + n_rows))
         self._osqp_l, self._osqp_u = self._osqp_lu[0], self._osqp_lu[1]
         self._osqp_l_rows, self._osqp_u_rows = self._osqp_l[n:], self._osqp_u[n:]
-        self._box_mid, self._box_rad, self._half = np.zeros(n), np.zeros(n), np.full(n, 0.5)
-        self._abs_W = np.zeros((n_rows, n))
-        self._at_mid, self._spread, self._reach = np.zeros(n_rows), np.zeros(n_rows), np.zeros(n_rows)
-        self._redundant, self._redundant_lo = np.zeros(n_rows, dtype=bool), np.zeros(n_rows, dtype=bool)
+        # OSQP's copy of the unit rows: the W part of its CSC values (the columns of [I; W] one after the other)
+        self._Ax_columns[:, :n] = np.eye(n)
+        self._unit_W = self._Ax_columns[:, n:].T
+        self._H_flat = self.H.reshape(-1)
+        # finding the redundant rows (:meth:`_osqp_data`): both extremes of every row over the box from one
+        # product [lo; hi] [P; N]^T with P = max(W, 0), N = min(W, 0); 1-D and contiguous operands where it
+        # can, since a numpy call on a strided or broadcast view costs up to twice as much
+        self._zeros = np.zeros((n_rows, n))
+        self._parts = np.zeros((2 * n_rows, n))  # [P; N]
+        self._positive, self._negative = self._parts[:n_rows], self._parts[n_rows:]
+        self._parts_t = self._parts.T
+        self._box_lu = self._lu[:, :n]
+        self._part_reach = np.zeros((2, 2 * n_rows))  # [P lo, N lo; P hi, N hi]
+        reach = self._part_reach
+        self._part_views = (reach[0, :n_rows], reach[1, n_rows:], reach[1, :n_rows], reach[0, n_rows:])
+        self._least, self._largest = np.zeros(n_rows), np.zeros(n_rows)  # the extremes of W_i qdot over the box
+        self._redundant_sides = np.zeros((2, n_rows), dtype=bool)
+        self._redundant_lo, self._redundant_hi = self._redundant_sides[0], self._redundant_sides[1]
+        self._osqp_row_lu = self._osqp_lu[:, n:]
+        self._row_signed_big = np.full((2, n_rows), BIG)
+        self._row_signed_big[0] = -BIG
+        self._unit = True  # whether W, lower and upper hold the unit rows (:meth:`_unit_rows`)
+        self.box_ready = False
+        """Set by whoever fills the box when it already has box_lo <= box_hi, all finite
+        (:class:`core.constraints.JointBox` does): :meth:`solve` then takes it as it is."""
 
     # ---- assembly ------------------------------------------------------------------------------
-    def _sanitise(self) -> None:
-        """Box and rows as the solvers take them (a handful of numpy calls on contiguous vectors, with no
-        Python float arguments: this runs every control period)."""
+    def _box(self) -> None:
+        """The box as the solvers take it: velocity limits win over a joint limit, and only the box can
+        hold bounds beyond +-BIG (a limit of +-inf written by hand); rows use INF."""
         lo, hi = self.box_lo, self.box_hi
-        np.maximum(hi, lo, out=hi)  # box: velocity limits win over a joint limit
-        # only the box can hold bounds beyond +-BIG (a limit of +-inf written by hand); rows use INF
+        np.maximum(hi, lo, out=hi)
         np.maximum(lo, self._minus_big, out=lo)
         np.minimum(hi, self._big, out=hi)
-        if not self.m:
-            return
+
+    def _row_norms(self) -> None:
+        """The rows' norms into ``_norms``; a (numerically) zero row whose bounds exclude 0 is relaxed to
+        contain it and counts as a unit row (:attr:`relaxed_rows`)."""
         norms = self._norms
         np.multiply(self.W, self.W, out=self._squares)
         np.dot(self._squares, self._ones, out=norms)  # squared row norms
@@ -137,25 +158,52 @@ class ControlQP:
             norms[zero] = 1.0
         else:
             self.relaxed_rows = 0
-        # unit rows: the same constraints, and the solver's tolerance means one velocity along every
-        # row's normal (a squared-distance or cone row would otherwise count in its own units)
         np.sqrt(norms, out=norms)
+
+    def _unit_rows(self) -> None:
+        """W, lower and upper divided by the row norms in place (an infinite bound stays infinite): unit
+        rows, the same constraints, and the solver's tolerance means one velocity along every row's
+        normal (a squared-distance or cone row would otherwise count in its own units). Done once per
+        solve (DAQP's path, and OSQP's when it reads the QP's own rows back: :meth:`violation`)."""
+        if self._unit or not self.m:
+            return
+        self._unit = True
+        norms = self._norms
         np.divide(self.W, self._norms_col, out=self.W)
-        # an infinite bound (-INF below, INF above) stays infinite
         lower, upper = self.lower, self.upper
         np.greater(lower, self._row_minus_big, out=self._finite_lo)
         np.divide(lower, norms, out=lower, where=self._finite_lo)
         np.less(upper, self._row_big, out=self._finite_hi)
         np.divide(upper, norms, out=upper, where=self._finite_hi)
 
+    def _sanitise(self) -> None:
+        """Box and unit rows in place, as DAQP takes them (a handful of numpy calls on contiguous vectors,
+        with no Python float arguments: this runs every control period)."""
+        self._box()
+        if self.m:
+            self._row_norms()
+            self._unit = False
+            self._unit_rows()
+
     def solve(self) -> QPResult:
-        self._sanitise()
+        """Solve the QP as filled in."""
         if self.solver == "osqp":
             return self._solve_osqp()
+        self._sanitise()
         return self._solve_daqp()
 
-    def _osqp_bounds(self) -> None:
-        """The bounds OSQP is handed: those of the QP, except that a row the box alone keeps is unbounded.
+    def resolve(self) -> QPResult:
+        """Solve again with the rows of the last solve and the box as filled in now (a wider box after
+        an infeasible solve). The rows are those the last solve used, its unit rows: W, lower and upper
+        are divided by their norms in place first, then taken as filled in (DAQP's path leaves them so
+        anyway)."""
+        self._unit_rows()
+        return self.solve()
+
+    def _osqp_data(self) -> None:
+        """What OSQP is handed, in one pass over the stacked rows: the unit rows (:meth:`_unit_rows`)
+        straight into its matrix values, and the bounds of the QP divided by the row norms, except
+        that a row the box alone keeps is unbounded. W, lower and upper stay as filled in.
 
         Row i is redundant given the box lo <= qdot <= hi when the largest W_i qdot over the box,
         W_i c + |W_i| r (c the box's centre, r its half-widths), is at most upper_i (likewise the
@@ -171,30 +219,46 @@ class ControlQP:
         numpy calls, but its different ADMM iterates (within tolerance) tipped the borderline tidy run
         "Fruit, then cup" (square regions) into knocking an object over in MuJoCo: kept exact. Rows
         handed to OSQP as ``BIG`` keep their bounds in ``violation`` and for DAQP, which see the QP's own.
+
+        The test runs on the rows as filled in (the same test as on the unit rows: both sides divided
+        by the row norm), on both sides of every row at once: the extremes W_i c -+ |W_i| r are
+        sum_j min/max(W_ij lo_j, W_ij hi_j) = P lo + N hi and P hi + N lo with P = max(W, 0) and
+        N = min(W, 0), from one product [lo; hi] [P; N]^T. An infinite
+        bound (+-INF) is always redundant (a finite box, :attr:`box_ready`; the extremes are capped at
+        +-BIG otherwise), so it reaches OSQP as +-BIG. About 15 numpy calls in all, each on contiguous
+        arrays: a step's cost is their count.
         """
-        self._osqp_lu[:] = self._lu
+        if not self.box_ready:
+            self._box()
+        n = self.n
+        self._osqp_l[:n] = self.box_lo  # two 1-D copies cost less than one of the 2 x n view
+        self._osqp_u[:n] = self.box_hi
         if not self.m:
             return
-        lo, hi, c, r, reach, redundant = self.box_lo, self.box_hi, self._box_mid, self._box_rad, self._reach, self._redundant
-        np.subtract(hi, lo, out=r)
-        np.multiply(r, self._half, out=r)
-        np.add(lo, r, out=c)
-        np.dot(self.W, c, out=self._at_mid)
-        np.absolute(self.W, out=self._abs_W)
-        np.dot(self._abs_W, r, out=self._spread)
-        np.add(self._at_mid, self._spread, out=reach)  # the largest W_i qdot over the box
-        np.less_equal(reach, self.upper, out=redundant)
-        np.copyto(self._osqp_u_rows, self._row_big, where=redundant)
-        if np.count_nonzero(self._finite_lo):  # rows with a lower bound (equalities): the smallest over the box
-            np.subtract(self._at_mid, self._spread, out=reach)
-            np.greater_equal(reach, self.lower, out=self._redundant_lo)
-            np.copyto(self._osqp_l_rows, self._row_minus_big, where=self._redundant_lo)
-            np.logical_and(redundant, self._redundant_lo, out=redundant)
+        self._row_norms()
+        self._unit = False
+        W, norms = self.W, self._norms
+        np.divide(W, self._norms_col, out=self._unit_W)  # unit rows, in CSC order
+        np.maximum(W, self._zeros, out=self._positive)
+        np.minimum(W, self._zeros, out=self._negative)
+        self._box_lu.dot(self._parts_t, out=self._part_reach)
+        p_lo, n_hi, p_hi, n_lo = self._part_views
+        least, largest = self._least, self._largest
+        np.add(p_lo, n_hi, out=least)
+        np.add(p_hi, n_lo, out=largest)
+        if not self.box_ready:  # a box of +-BIG: an infinite bound stays redundant
+            np.maximum(least, self._row_minus_big, out=least)
+            np.minimum(largest, self._row_big, out=largest)
+        np.greater_equal(least, self.lower, out=self._redundant_lo)
+        np.less_equal(largest, self.upper, out=self._redundant_hi)
+        np.divide(self.lower, norms, out=self._osqp_l_rows)
+        np.divide(self.upper, norms, out=self._osqp_u_rows)
+        np.copyto(self._osqp_row_lu, self._row_signed_big, where=self._redundant_sides)
 
     @property
     def redundant_rows(self) -> int:
-        """Rows handed to OSQP unbounded at the last solve (:meth:`_osqp_bounds`)."""
-        return int(np.count_nonzero(self._redundant))
+        """Rows handed to OSQP unbounded at the last solve (:meth:`_osqp_data`)."""
+        return int(np.count_nonzero(self._redundant_lo & self._redundant_hi))
 
     # ---- OSQP ----------------------------------------------------------------------------------
     def _setup_osqp(self) -> None:
@@ -205,10 +269,10 @@ class ControlQP:
         indptr = np.concatenate([[0], np.cumsum(np.arange(1, n + 1))])
         P = sp.csc_matrix((self.H[rows, cols], rows, indptr), shape=(n, n))
         r = np.tile(np.arange(n + m), n)
-        A = sp.csc_matrix((self._Aall.ravel(order="F"), r, np.arange(0, n * (n + m) + 1, n + m)), shape=(n + m, n))
+        self._osqp_data()
+        A = sp.csc_matrix((self._Ax.copy(), r, np.arange(0, n * (n + m) + 1, n + m)), shape=(n + m, n))
         self._osqp = osqp.OSQP()
         # polishing starts off and follows the active set from the first solve on (see _polish_next)
-        self._osqp_bounds()
         self._osqp.setup(P, self.g.copy(), A, self._osqp_l.copy(), self._osqp_u.copy(), **{**OSQP_SETTINGS, "polishing": False})
         self._polishing = False
         # the compiled solver behind the wrapper: updating it directly skips the wrapper's copies
@@ -231,9 +295,8 @@ class ControlQP:
             self._setup_osqp()
         else:
             Px, Ax = self._Px, self._Ax
-            np.take(self.H, self._triu_flat, out=Px)
-            self._Ax_columns[:] = self._A_columns
-            self._osqp_bounds()
+            self._H_flat.take(self._triu_flat, out=Px)  # the method: np.take's dispatch costs more than the copy
+            self._osqp_data()
             if self._core is not None:
                 self._update_vec(self.g, self._osqp_l, self._osqp_u)  # q, l, u
                 self._update_mat(Px, None, Ax, None)  # P_x, P_i, A_x, A_i: values only, same pattern
@@ -249,6 +312,7 @@ class ControlQP:
             return QPResult(np.zeros(self.n), "infeasible", f"OSQP: {info.status}", int(info.iter))
         if status == 7 and _has_daqp():  # rare ADMM stall on a degenerate vertex: finish with the active-set solver
             self.fallbacks += 1
+            self._unit_rows()
             res = self._solve_daqp()
             if res.status == "solved":
                 self._osqp.warm_start(x=res.x)
@@ -288,7 +352,8 @@ class ControlQP:
                 self._osqp.update_settings(polishing=active)
 
     def violation(self, x: np.ndarray) -> float:
-        """Largest bound violation of ``x`` (0 when feasible)."""
+        """Largest bound violation of ``x`` (0 when feasible), over the unit rows of the last solve."""
+        self._unit_rows()
         ax = self._Aall @ x
         return float(max(0.0, np.max(ax - self._u), np.max(self._l - ax)))
 

@@ -19,8 +19,9 @@ from __future__ import annotations
 
 import importlib.metadata
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
+from math import cos, sin
 from pathlib import Path
 from typing import ClassVar
 
@@ -59,11 +60,34 @@ class EndEffector:
     ``[v; w] = jacobian @ qdot``. Each :meth:`Jaco.forward` call returns a new Jacobian; ``position``
     and ``rotation`` are views of the robot's kinematics data that the next call overwrites (copy
     them to keep them). A plain slotted record, not frozen: it is built every control period.
+
+    :attr:`xyz` and :attr:`frame` are the position and rotation as Python floats, read once on first
+    use: every constraint of a control step does scalar arithmetic on them, and one ``tolist`` costs
+    about as much as the arithmetic. They are the pose at that first use (set ``position`` and
+    ``rotation`` before, not after).
     """
 
     position: np.ndarray
     rotation: np.ndarray
     jacobian: np.ndarray
+    _xyz: list | None = field(default=None, repr=False, compare=False)
+    _frame: list | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def xyz(self) -> list[float]:
+        """``position`` as three floats [x, y, z]."""
+        xyz = self._xyz
+        if xyz is None:
+            xyz = self._xyz = self.position.tolist()
+        return xyz
+
+    @property
+    def frame(self) -> list[list[float]]:
+        """``rotation`` as three rows of three floats."""
+        frame = self._frame
+        if frame is None:
+            frame = self._frame = self.rotation.tolist()
+        return frame
 
     @property
     def approach(self) -> np.ndarray:
@@ -155,6 +179,8 @@ class Jaco:
         for j, k in zip(self._cont_j.tolist(), self._cont_c.tolist()):
             plan[k], plan[k + 1] = (math.cos, j), (math.sin, j)
         self._q9_plan = plan
+        self._jaco_layout = plan == [(math.cos, 0), (math.sin, 0), (float, 1), (float, 2), (math.cos, 3), (math.sin, 3),
+                                     (float, 4), (math.cos, 5), (math.sin, 5)]  # the j2s6s200's, as configuration() spells it out
         self._link_ids = {
             f.name: i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY
         }
@@ -169,6 +195,10 @@ class Jaco:
     # ---- configurations ------------------------------------------------------------------------
     def configuration(self, q: np.ndarray) -> np.ndarray:
         """Pinocchio configuration (nq = 9) of the 6 joint angles ``q`` (a reused buffer)."""
+        if self._jaco_layout:  # joints 1, 4, 6 continuous: one expression, every control period
+            a0, a1, a2, a3, a4, a5 = np.asarray(q, dtype=float).tolist()
+            self._q9[:] = (cos(a0), sin(a0), a1, a2, cos(a3), sin(a3), a4, cos(a5), sin(a5))
+            return self._q9
         a = np.asarray(q, dtype=float).tolist()
         q9 = self._q9
         q9[:] = [f(a[j]) for f, j in self._q9_plan]
