@@ -193,24 +193,28 @@ class ObjectCylinders(TwistRows):
     def _gradients(self, point, upper) -> list[tuple[float, float, float]]:
         """Each row's gradient over the guarded point ``point`` (three floats), and its bound into ``upper``."""
         px, py, pz = point
-        s, values = self.slope, self.values
+        s, values, on_line = self.slope, self.values, self.on_line
+        eta_line, eta_plane = self.eta_line, self.eta_plane
         grads = []  # each row's gradient over p
-        for i, (bx, by, cut, R) in enumerate(self._geom):  # k is small: scalar arithmetic beats numpy here
+        i = 0
+        for bx, by, cut, R in self._geom:  # k is small: scalar arithmetic beats numpy here
             rx, ry = px - bx, py - by  # offset from the vertical centre line
             D = rx * rx + ry * ry
             d = math.sqrt(D)
             radial = d - R
             vertical = pz - cut + s * radial if s else pz - cut
-            self.on_line[i] = radial >= vertical
             if radial >= vertical:  # cylinder row: -J_{p,l} qdot <= eta_l (D - R^2), J_{p,l} = 2 r^T J_p
+                on_line[i] = True
                 grads.append((-2.0 * rx, -2.0 * ry, 0.0))
-                upper[i] = self.eta_line * (D - R * R)
+                upper[i] = eta_line * (D - R * R)
                 values[i] = radial
             else:  # cut-plane (or roof) row: -grad(vertical)^T J_p qdot <= eta_pi vertical
+                on_line[i] = False
                 k = s / d if (s and d > 1e-12) else 0.0
                 grads.append((-k * rx, -k * ry, -1.0))
-                upper[i] = self.eta_plane * vertical
+                upper[i] = eta_plane * vertical
                 values[i] = vertical
+            i += 1
         return grads
 
 
@@ -243,7 +247,10 @@ class HeldObjectGuard(ObjectCylinders):
         self.set_offset(offset)
 
     def set_offset(self, offset) -> None:
-        """The held object's centre in the end-effector frame (three floats)."""
+        """The held object's centre in the end-effector frame (three floats, or an array)."""
+        if offset.__class__ is tuple:  # three floats already (the controller's, every step)
+            self._o = offset
+            return
         ox, oy, oz = np.asarray(offset, dtype=float).reshape(3).tolist() if isinstance(offset, np.ndarray) else offset
         self._o = (float(ox), float(oy), float(oz))
 
@@ -390,9 +397,11 @@ class ApproachCone(TwistRows):
         (ax, _, _), (ay, _, _), (az, _, _) = ee.frame  # approach axis a: the first column
         tx, ty, tz = self._t
         c = ax * tx + ay * ty + az * tz
-        self.values[0] = self.angle - math.acos(min(1.0, max(-1.0, c)))
-        # J_D = -2 (a x t)^T J_w: the angular part of the twist row
-        G[0, 3:] = -2.0 * (ay * tz - az * ty), -2.0 * (az * tx - ax * tz), -2.0 * (ax * ty - ay * tx)
+        self.values[0] = self.angle - math.acos(c if -1.0 <= c <= 1.0 else (1.0 if c > 1.0 else -1.0))
+        # J_D = -2 (a x t)^T J_w: the angular part of the twist row (entry by entry: cheaper than a slice)
+        G[0, 3] = -2.0 * (ay * tz - az * ty)
+        G[0, 4] = -2.0 * (az * tx - ax * tz)
+        G[0, 5] = -2.0 * (ax * ty - ay * tx)
         upper[0] = self.eta * (self.d_safe - (2.0 - 2.0 * c))
         lower[0] = -INF
 

@@ -100,7 +100,7 @@ class SignedDistances(Mapping[str, float]):
         return repr(self._items())
 
 
-@dataclass
+@dataclass(slots=True)
 class StepResult:
     """Outcome of one control step."""
 
@@ -425,7 +425,7 @@ class MotionController:
         guard.fit_start(ee)
         return [guard]
 
-    def _held_offset(self, ee, world: WorldState) -> list[float]:
+    def _held_offset(self, ee, world: WorldState) -> tuple[float, float, float]:
         """The held object's centre in the end-effector frame, as measured now (it turns with the hand);
         the nominal grasp (``grasp_height - l/2`` below the end-effector) when the object is not tracked
         within one side of that."""
@@ -436,13 +436,13 @@ class MotionController:
         if T is None:
             dx, dy, dz = 0.0, 0.0, -drop
         else:
-            (_, _, _, tx), (_, _, _, ty), (_, _, _, tz), _ = T.tolist()
+            tx, ty, tz = T.item(3), T.item(7), T.item(11)  # the translation column of the 4x4 pose
             px, py, pz = ee.xyz
             dx, dy, dz = tx - px, ty - py, tz - pz
         if math.hypot(dx, dy, dz + drop) > l:
             dx, dy, dz = 0.0, 0.0, -drop
         (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = ee.frame
-        return [r00 * dx + r10 * dy + r20 * dz, r01 * dx + r11 * dy + r21 * dz, r02 * dx + r12 * dy + r22 * dz]
+        return r00 * dx + r10 * dy + r20 * dz, r01 * dx + r11 * dy + r21 * dz, r02 * dx + r12 * dy + r22 * dz
 
     def _landing(self, location: str, ee, world: WorldState) -> FreeSpot | None:
         """The free disk of ``location``'s relaxed target the held object lands in (core.packing): in a
@@ -522,9 +522,12 @@ class MotionController:
     # ---- per step ------------------------------------------------------------------------------
     def _world_key(self, world: WorldState) -> tuple:
         """The part of the world this action's targets depend on (re-targeting only when it changes)."""
-        kind, act = self.action.kind, self.action
-        if self.spec.relaxation is not None and self.spec.relaxation.region == A.REGION_LIFT:
+        act = self.action
+        kind, relaxation = act.kind, self.spec.relaxation
+        if relaxation is not None and relaxation.region == A.REGION_LIFT:
             return ()  # a lift up from where the step began
+        if kind is ActionKind.RELAXED_HOLD:
+            return tuple(world.region(act.location).tolist())
         if kind in (ActionKind.PRE_MOVE, ActionKind.MOVE, ActionKind.POST_PLACE_MOVE):
             return tuple(world.objects[act.object].ravel().tolist())
         if kind is ActionKind.HOLD:
@@ -533,8 +536,6 @@ class MotionController:
             if self.spec.relaxation is not None and then is not None and then.location in world.regions:
                 key += tuple(world.region(then.location).tolist())
             return key
-        if kind is ActionKind.RELAXED_HOLD:
-            return tuple(world.region(act.location).tolist())
         return ()
 
     def _refresh(self, world: WorldState, ee) -> None:

@@ -56,7 +56,7 @@ def _has_daqp() -> bool:
     return True
 
 
-@dataclass
+@dataclass(slots=True)
 class QPResult:
     x: np.ndarray
     status: str  # "solved" | "infeasible" | "solver_error"
@@ -80,10 +80,16 @@ class ControlQP:
         self._Aall = np.zeros((n + n_rows, n))  # C order; rows [I; W]
         self._Aall[:n] = np.eye(n)
         self.W = self._Aall[n:]
-        self._lu = np.zeros((2, n + n_rows))  # [l; u]: both bounds in one array, so a step scales them in one call
+        self._lu = np.zeros((2, n + n_rows))  # [l; u] of the QP, as DAQP and violation() take them
         self._l, self._u = self._lu[0], self._lu[1]
-        self.box_lo, self.box_hi = self._l[:n], self._u[:n]
         self.lower, self.upper = self._l[n:], self._u[n:]
+        # the bounds OSQP is handed (:meth:`_osqp_data`); with OSQP the box lives there (no copy per step)
+        self._osqp_lu = np.zeros((2, n + n_rows))
+        self._osqp_l, self._osqp_u = self._osqp_lu[0], self._osqp_lu[1]
+        self._osqp_l_rows, self._osqp_u_rows = self._osqp_l[n:], self._osqp_u[n:]
+        box = self._osqp_lu if solver == "osqp" else self._lu
+        self.box_lo, self.box_hi = box[0, :n], box[1, :n]
+        self._box_lu = box[:, :n]
         self.relaxed_rows = 0
         self._norms = np.zeros(n_rows)
         self._norms_col = self._norms[:, None]
@@ -105,10 +111,6 @@ class ControlQP:
         self._row_minus_big = -self._row_big
         self._finite_lo = np.zeros(n_rows, dtype=bool)
         self._finite_hi = np.zeros(n_rows, dtype=bool)
-        # the bounds OSQP is handed (:meth:`_osqp_data`) and what finding the redundant rows needs
-        self._osqp_lu = np.zeros((2, n + n_rows))
-        self._osqp_l, self._osqp_u = self._osqp_lu[0], self._osqp_lu[1]
-        self._osqp_l_rows, self._osqp_u_rows = self._osqp_l[n:], self._osqp_u[n:]
         # OSQP's copy of the unit rows: the W part of its CSC values (the columns of [I; W] one after the other)
         self._Ax_columns[:, :n] = np.eye(n)
         self._unit_W = self._Ax_columns[:, n:].T
@@ -120,7 +122,6 @@ class ControlQP:
         self._parts = np.zeros((2 * n_rows, n))  # [P; N]
         self._positive, self._negative = self._parts[:n_rows], self._parts[n_rows:]
         self._parts_t = self._parts.T
-        self._box_lu = self._lu[:, :n]
         self._part_reach = np.zeros((2, 2 * n_rows))  # [P lo, N lo; P hi, N hi]
         reach = self._part_reach
         self._part_views = (reach[0, :n_rows], reach[1, n_rows:], reach[1, :n_rows], reach[0, n_rows:])
@@ -128,6 +129,10 @@ class ControlQP:
         self._redundant_sides = np.zeros((2, n_rows), dtype=bool)
         self._redundant_lo, self._redundant_hi = self._redundant_sides[0], self._redundant_sides[1]
         self._osqp_row_lu = self._osqp_lu[:, n:]
+        # while no row has a lower bound (no equality), OSQP's lower row bounds stay -BIG (:meth:`_osqp_data`)
+        self._osqp_l_rows.fill(-BIG)
+        self._redundant_lo.fill(True)
+        self._bounded_below = False
         self._row_signed_big = np.full((2, n_rows), BIG)
         self._row_signed_big[0] = -BIG
         self._unit = True  # whether W, lower and upper hold the unit rows (:meth:`_unit_rows`)
@@ -149,7 +154,7 @@ class ControlQP:
         contain it and counts as a unit row (:attr:`relaxed_rows`)."""
         norms = self._norms
         np.multiply(self.W, self.W, out=self._squares)
-        np.dot(self._squares, self._ones, out=norms)  # squared row norms
+        self._squares.dot(self._ones, out=norms)  # squared row norms
         if min(norms.tolist()) < ZERO_ROW:
             zero = norms < ZERO_ROW
             self.relaxed_rows = int(np.count_nonzero(zero & ((self.lower > 0) | (self.upper < 0))))
@@ -175,6 +180,13 @@ class ControlQP:
         np.divide(lower, norms, out=lower, where=self._finite_lo)
         np.less(upper, self._row_big, out=self._finite_hi)
         np.divide(upper, norms, out=upper, where=self._finite_hi)
+
+    def _own_bounds(self) -> None:
+        """The QP's own box and unit rows, as DAQP and :meth:`violation` read them (with OSQP the box lives
+        in OSQP's bounds)."""
+        if self.solver == "osqp":
+            self._lu[:, : self.n] = self._box_lu
+        self._unit_rows()
 
     def _sanitise(self) -> None:
         """Box and unit rows in place, as DAQP takes them (a handful of numpy calls on contiguous vectors,
@@ -230,30 +242,43 @@ class ControlQP:
         """
         if not self.box_ready:
             self._box()
-        n = self.n
-        self._osqp_l[:n] = self.box_lo  # two 1-D copies cost less than one of the 2 x n view
-        self._osqp_u[:n] = self.box_hi
         if not self.m:
             return
-        self._row_norms()
-        self._unit = False
         W, norms = self.W, self._norms
+        np.multiply(W, W, out=self._squares)  # the row norms, as _row_norms (inline: every control period)
+        self._squares.dot(self._ones, out=norms)
+        if min(norms.tolist()) < ZERO_ROW:
+            self._row_norms()
+        else:
+            self.relaxed_rows = 0
+            np.sqrt(norms, out=norms)
+        self._unit = False
         np.divide(W, self._norms_col, out=self._unit_W)  # unit rows, in CSC order
         np.maximum(W, self._zeros, out=self._positive)
         np.minimum(W, self._zeros, out=self._negative)
         self._box_lu.dot(self._parts_t, out=self._part_reach)
         p_lo, n_hi, p_hi, n_lo = self._part_views
-        least, largest = self._least, self._largest
-        np.add(p_lo, n_hi, out=least)
+        largest = self._largest
         np.add(p_hi, n_lo, out=largest)
         if not self.box_ready:  # a box of +-BIG: an infinite bound stays redundant
-            np.maximum(least, self._row_minus_big, out=least)
             np.minimum(largest, self._row_big, out=largest)
-        np.greater_equal(least, self.lower, out=self._redundant_lo)
         np.less_equal(largest, self.upper, out=self._redundant_hi)
-        np.divide(self.lower, norms, out=self._osqp_l_rows)
         np.divide(self.upper, norms, out=self._osqp_u_rows)
-        np.copyto(self._osqp_row_lu, self._row_signed_big, where=self._redundant_sides)
+        if max(self.lower.tolist()) > -BIG:  # a row with a lower bound (an equality): test that side too
+            self._bounded_below = True
+            least = self._least
+            np.add(p_lo, n_hi, out=least)
+            if not self.box_ready:
+                np.maximum(least, self._row_minus_big, out=least)
+            np.greater_equal(least, self.lower, out=self._redundant_lo)
+            np.divide(self.lower, norms, out=self._osqp_l_rows)
+            np.copyto(self._osqp_row_lu, self._row_signed_big, where=self._redundant_sides)
+            return
+        if self._bounded_below:  # none now: -INF below every row, redundant, as OSQP gets it (-BIG)
+            self._bounded_below = False
+            self._osqp_l_rows.fill(-BIG)
+            self._redundant_lo.fill(True)
+        np.copyto(self._osqp_u_rows, self._row_big, where=self._redundant_hi)
 
     @property
     def redundant_rows(self) -> int:
@@ -305,14 +330,15 @@ class ControlQP:
         info, sol = self._run_osqp()
         x = sol.x
         status = info.status_val
-        self._polish_next(info, sol)
+        if not (status == 1 and self._polishing and info.status_polish == 1):  # else polishing stays on (_polish_next)
+            self._polish_next(info, sol)
         if status == 1 or status == 2 or (status == 7 and self.violation(x) <= ACCEPT_VIOLATION):
             return QPResult(x, "solved", SOLVED_NOTES[status], info.iter)  # x: the wrapper's own copy
         if status in (3, 4):
             return QPResult(np.zeros(self.n), "infeasible", f"OSQP: {info.status}", int(info.iter))
         if status == 7 and _has_daqp():  # rare ADMM stall on a degenerate vertex: finish with the active-set solver
             self.fallbacks += 1
-            self._unit_rows()
+            self._own_bounds()
             res = self._solve_daqp()
             if res.status == "solved":
                 self._osqp.warm_start(x=res.x)
@@ -353,7 +379,7 @@ class ControlQP:
 
     def violation(self, x: np.ndarray) -> float:
         """Largest bound violation of ``x`` (0 when feasible), over the unit rows of the last solve."""
-        self._unit_rows()
+        self._own_bounds()
         ax = self._Aall @ x
         return float(max(0.0, np.max(ax - self._u), np.max(self._l - ax)))
 
