@@ -36,6 +36,8 @@ class Constraint(Protocol):
     n_rows: int
     labels: tuple[str, ...]
     values: np.ndarray
+    bounded_below: bool
+    """Whether a row's ``lower`` can be above -INF (an equality); False: always -INF."""
 
     def rows(self, ee: EndEffector, G: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
         """Write this constraint's ``n_rows`` rows over the end-effector twist into the views ``G``
@@ -50,6 +52,7 @@ class TwistRows:
     """:meth:`write` from :meth:`rows`: the rows over the twist times the end-effector Jacobian."""
 
     _twist = None
+    bounded_below = False  # inequalities W qdot <= w: lower = -INF
 
     def write(self, ee: EndEffector, A: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
         """This constraint's ``n_rows`` rows of W (= G J) into ``A`` (n_rows x 6), ``lower``, ``upper``."""
@@ -332,6 +335,7 @@ class CentreLine(TwistRows):
     """
 
     n_rows = 2
+    bounded_below = True  # equalities
 
     def __init__(self, point: np.ndarray, direction=(0.0, 0.0, 1.0), gain: float = 10.0, object_name: str = "",
                  name: str = "W(l_object)"):

@@ -146,6 +146,7 @@ class MotionController:
         self._qdot_prev = np.zeros(6)  # last commanded joint velocity, kept across actions
         self._tmp6 = np.zeros(6)
         self._cylinder_poses = self._guard_poses = None  # the object poses last read (bytes), _refresh
+        self._told = None  # the QP told what it may take for granted (step)
 
     # ---- set-up --------------------------------------------------------------------------------
     def begin(self, action: ExecutedAction, q: np.ndarray, world: WorldState, then: ExecutedAction | None = None,
@@ -617,7 +618,10 @@ class MotionController:
         for c, G, lo, hi in self._views:
             c.rows(ee, G, lo, hi)
         self._twist.dot(ee.jacobian, out=qp.W)
-        qp.box_ready = self._box is not None and self._box.finite  # JointBox writes the box as the QP takes it
+        if qp is not self._told:  # what this action's QP may take for granted, once
+            qp.box_ready = self._box is not None and self._box.finite  # JointBox writes the box as the QP takes it
+            qp.rows_bounded_below = any(getattr(c, "bounded_below", True) for c in self.constraints)
+            self._told = qp
         if p.max_acceleration and self._box is not None:
             # cannot slow down in time within the bound: widen it step by step, last drop it (this step only)
             solve = qp.solve

@@ -139,6 +139,9 @@ class ControlQP:
         self.box_ready = False
         """Set by whoever fills the box when it already has box_lo <= box_hi, all finite
         (:class:`core.constraints.JointBox` does): :meth:`solve` then takes it as it is."""
+        self.rows_bounded_below: bool | None = None
+        """Whether some row may have a lower bound above -INF (an equality); False: none ever has
+        (:attr:`core.constraints.Constraint.bounded_below`); None: look at every solve."""
 
     # ---- assembly ------------------------------------------------------------------------------
     def _box(self) -> None:
@@ -264,7 +267,8 @@ class ControlQP:
             np.minimum(largest, self._row_big, out=largest)
         np.less_equal(largest, self.upper, out=self._redundant_hi)
         np.divide(self.upper, norms, out=self._osqp_u_rows)
-        if max(self.lower.tolist()) > -BIG:  # a row with a lower bound (an equality): test that side too
+        bounded = self.rows_bounded_below
+        if bounded or (bounded is None and max(self.lower.tolist()) > -BIG):  # a row with a lower bound (an equality)
             self._bounded_below = True
             least = self._least
             np.add(p_lo, n_hi, out=least)
@@ -368,7 +372,7 @@ class ControlQP:
         if self._polishing and info.status_val == 1 and info.status_polish == 1:
             return
         y = sol.y
-        active = y is not None and float(np.dot(y, y)) > 1e-18  # a nonzero dual: ||y|| > 1e-9
+        active = y is not None and float(y.dot(y)) > 1e-18  # a nonzero dual: ||y|| > 1e-9
         if active != self._polishing:
             self._polishing = active
             if self._settings is not None:

@@ -33,6 +33,8 @@ URDF_RELATIVE = "kinova_description/robots/kinova.urdf"
 APPROACH_AXIS = 0
 """Column of the end-effector rotation that is the approach direction (the frame's x axis)."""
 DOWN = np.array([0.0, 0.0, -1.0])
+_frame_jacobian, _frame_placement, _WORLD_ALIGNED = pin.computeFrameJacobian, pin.updateFramePlacement, pin.LOCAL_WORLD_ALIGNED
+"""Looked up once: :meth:`Jaco.forward` runs every control period."""
 
 
 class RobotModelError(RuntimeError):
@@ -181,6 +183,7 @@ class Jaco:
         self._q9_plan = plan
         self._jaco_layout = plan == [(math.cos, 0), (math.sin, 0), (float, 1), (float, 2), (math.cos, 3), (math.sin, 3),
                                      (float, 4), (math.cos, 5), (math.sin, 5)]  # the j2s6s200's, as configuration() spells it out
+        self._kinematics = (model, self.data, self.ee_id)
         self._link_ids = {
             f.name: i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY
         }
@@ -196,7 +199,7 @@ class Jaco:
     def configuration(self, q: np.ndarray) -> np.ndarray:
         """Pinocchio configuration (nq = 9) of the 6 joint angles ``q`` (a reused buffer)."""
         if self._jaco_layout:  # joints 1, 4, 6 continuous: one expression, every control period
-            a0, a1, a2, a3, a4, a5 = np.asarray(q, dtype=float).tolist()
+            a0, a1, a2, a3, a4, a5 = (q if q.__class__ is np.ndarray else np.asarray(q, dtype=float)).tolist()
             self._q9[:] = (cos(a0), sin(a0), a1, a2, cos(a3), sin(a3), a4, cos(a5), sin(a5))
             return self._q9
         a = np.asarray(q, dtype=float).tolist()
@@ -220,9 +223,9 @@ class Jaco:
     # ---- kinematics ----------------------------------------------------------------------------
     def forward(self, q: np.ndarray) -> EndEffector:
         """End-effector pose and world-frame Jacobian [J_p; J_w] at joint angles ``q``."""
-        q9 = self.configuration(q)
-        J = pin.computeFrameJacobian(self.model, self.data, q9, self.ee_id, pin.LOCAL_WORLD_ALIGNED)
-        M = pin.updateFramePlacement(self.model, self.data, self.ee_id)
+        model, data, frame = self._kinematics
+        J = _frame_jacobian(model, data, self.configuration(q), frame, _WORLD_ALIGNED)
+        M = _frame_placement(model, data, frame)
         return EndEffector(M.translation, M.rotation, J)
 
     def link_placements(self, q: np.ndarray) -> dict[str, np.ndarray]:

@@ -1,0 +1,132 @@
+"""What a control step hands OSQP (core.qp.ControlQP._osqp_data), against its definition written out
+plainly: unit rows, their bounds divided by the row norms, and a row the box alone keeps unbounded.
+Also the box as JointBox writes it, the retry with a wider box (ControlQP.resolve), the lazy signed
+distances and the end-effector's floats: the pieces of the per-step fast path (issue 10)."""
+
+import numpy as np
+import pytest
+
+from core.constraints import INF, JointBox, JointPositionLimits, JointVelocityLimits
+from core.controller import SignedDistances
+from core.qp import BIG, ControlQP
+from core.robot import EndEffector, Jaco
+
+RNG = np.random.default_rng(10)
+
+
+def plain_osqp_bounds(W, lower, upper, lo, hi):
+    """The definition: unit rows (norm 1), bounds over the norm (infinite ones stay), and each side
+    of a row that holds over the whole box lo <= qdot <= hi handed over as +-BIG."""
+    norms = np.sqrt((W * W).sum(axis=1))
+    unit = W / norms[:, None]
+    c, r = (lo + hi) / 2, (hi - lo) / 2
+    largest, least = W @ c + np.abs(W) @ r, W @ c - np.abs(W) @ r
+    l = np.where(lower > -BIG, lower / norms, -BIG)
+    u = np.where(upper < BIG, upper / norms, BIG)
+    l = np.where(least >= lower, -BIG, l)
+    u = np.where(largest <= upper, BIG, u)
+    return unit, l, u
+
+
+def random_qp(m, equalities=0, box=0.3, solver="osqp"):
+    qp = ControlQP(m, solver=solver)
+    qp.H[:] = np.eye(6)
+    qp.g[:] = RNG.normal(size=6)
+    lo = -box * RNG.random(6)
+    qp.box_lo[:], qp.box_hi[:] = lo, lo + 2 * box * RNG.random(6)
+    qp.W[:] = RNG.normal(size=(m, 6)) * RNG.random((m, 1)) * 3
+    qp.upper[:] = RNG.normal(size=m) * 0.5  # about half the rows hold over the box
+    qp.lower[:] = -INF
+    qp.lower[:equalities] = qp.upper[:equalities]
+    return qp
+
+
+@pytest.mark.parametrize("equalities", [0, 2])
+@pytest.mark.parametrize("box_ready", [False, True])
+def test_osqp_gets_the_unit_rows_and_the_redundant_rows_unbounded(equalities, box_ready):
+    for _ in range(50):
+        qp = random_qp(9, equalities)
+        qp.box_ready = box_ready
+        qp.rows_bounded_below = None if box_ready else bool(equalities)
+        W, lower, upper = qp.W.copy(), qp.lower.copy(), qp.upper.copy()
+        qp._osqp_data()
+        unit, l, u = plain_osqp_bounds(W, lower, upper, qp.box_lo, qp.box_hi)
+        A = qp._Ax.reshape(6, 6 + 9).T  # CSC values of [I; W]: the columns one after the other
+        assert np.allclose(A[:6], np.eye(6)) and np.allclose(A[6:], unit, rtol=1e-14, atol=0)
+        assert np.allclose(qp._osqp_l[6:], l, rtol=1e-14) and np.allclose(qp._osqp_u[6:], u, rtol=1e-14)
+        assert np.array_equal(qp._osqp_l[:6], qp.box_lo) and np.array_equal(qp._osqp_u[:6], qp.box_hi)
+        # the QP's own rows stay as filled in
+        assert np.array_equal(qp.W, W) and np.array_equal(qp.lower, lower) and np.array_equal(qp.upper, upper)
+        assert qp.redundant_rows == int(np.count_nonzero((l == -BIG) & (u == BIG)))
+
+
+def test_a_box_of_big_leaves_the_infinite_bounds_infinite():
+    qp = random_qp(5)
+    qp.box_lo[:], qp.box_hi[:] = -np.inf, np.inf  # written by hand; the QP clamps it to +-BIG
+    qp._osqp_data()
+    assert np.all(qp._osqp_l[6:] == -BIG) and np.all(qp._osqp_u[6:] < BIG)  # no row holds over an infinite box
+
+
+def test_a_zero_row_is_relaxed_and_kept_as_it_is():
+    qp = random_qp(3)
+    qp.W[1] = 0.0
+    qp.upper[1] = -0.2  # 0 <= -0.2: infeasible by construction
+    qp._osqp_data()
+    assert qp.relaxed_rows == 1 and qp._osqp_u[7] == BIG and np.all(qp._Ax.reshape(6, 9)[:, 7] == 0.0)
+
+
+@pytest.mark.parametrize("solver", ["osqp", "daqp"])
+def test_resolve_takes_the_unit_rows_of_the_solve_before(solver):
+    """A retry with a wider box (the controller's, after an infeasible solve) re-solves the rows the
+    solve before used: the same solution as a fresh QP filled in with those unit rows."""
+    qp = random_qp(6, solver=solver)
+    qp.box_lo[:], qp.box_hi[:] = -1.0, 1.0
+    first = qp.solve()
+    assert first.status == "solved"
+    qp.box_lo[:], qp.box_hi[:] = -2.0, 2.0
+    again = qp.resolve()
+    norms = np.linalg.norm(qp.W, axis=1)
+    assert np.allclose(norms, 1.0, atol=1e-12)  # W holds the unit rows now
+    fresh = ControlQP(6, solver="daqp")
+    fresh.H[:], fresh.g[:], fresh.W[:] = qp.H, qp.g, qp.W
+    fresh.lower[:], fresh.upper[:] = qp.lower, qp.upper
+    fresh.box_lo[:], fresh.box_hi[:] = -2.0, 2.0
+    assert again.status == "solved" and np.allclose(again.x, fresh.solve().x, atol=1e-5)
+
+
+def test_joint_box_is_the_limits_intersected_and_as_the_qp_takes_it():
+    robot = Jaco()
+    pos = JointPositionLimits(robot.lower, robot.upper, gain=0.1, beta=0.98, period=0.005)
+    vel = JointVelocityLimits(robot.velocity_limit)
+    box = JointBox(pos, vel)
+    assert box.finite
+    lo, hi = np.zeros(6), np.zeros(6)
+    for k in range(200):
+        q = robot.random_configuration(RNG, margin=-0.3)  # some beyond the limits: velocity wins
+        prev = RNG.normal(size=6) * 0.5
+        dv = None if k % 2 else 0.05
+        box.write(q, lo, hi, prev, dv)
+        want_lo, want_hi = np.full(6, -INF), np.full(6, INF)
+        pos.bounds(q, want_lo, want_hi)
+        vel.bounds(q, want_lo, want_hi)
+        if dv is not None:
+            want_lo = np.maximum(want_lo, np.minimum(prev - dv, want_hi))
+            want_hi = np.minimum(want_hi, np.maximum(prev + dv, want_lo))
+        want_hi = np.maximum(want_hi, want_lo)
+        assert np.array_equal(lo, want_lo) and np.array_equal(hi, want_hi)
+        assert np.all(lo <= hi) and np.all(np.abs(lo) < INF) and np.all(np.abs(hi) < INF)
+
+
+def test_signed_distances_read_like_a_dict():
+    d = SignedDistances(("table", "robot_axis"), [0.1, -0.002])
+    assert d == {"table": 0.1, "robot_axis": -0.002} and dict(d) == {"table": 0.1, "robot_axis": -0.002}
+    assert "table" in d and "wall" not in d and len(d) == 2 and d["robot_axis"] == -0.002
+    assert list(d.items()) == [("table", 0.1), ("robot_axis", -0.002)] and d.get("wall") is None
+
+
+def test_the_end_effector_floats_are_its_pose():
+    robot = Jaco()
+    ee = robot.forward(robot.random_configuration(RNG))
+    assert ee.xyz == ee.position.tolist() and ee.frame == ee.rotation.tolist()
+    made = EndEffector(np.array([0.1, 0.2, 0.3]), np.eye(3), np.eye(6))
+    assert made.xyz == [0.1, 0.2, 0.3] and made.frame == np.eye(3).tolist()
