@@ -660,23 +660,24 @@ class MotionController:
             why = self._infeasibility() if res.status == "infeasible" else res.message
             return StepResult(np.zeros(6), res.status, norm, distances, f"{self.action}: QP {res.status} at step {self.steps}: {why}")
         self._qdot_prev[:] = res.x
-        status, message = self._stop(e, norm, ee.xyz)
+        status, message = self._stop(e, norm, ee)
         return StepResult(res.x, status, norm, distances, message)  # res.x is the QP's own copy
 
-    def _stop(self, err: list[float], norm: float, position: list[float]) -> tuple[str, str]:
+    def _stop(self, err: list[float], norm: float, ee) -> tuple[str, str]:
         """Table 6.3's stop criteria: converged at the error norm, stalled when the task error changes
         less than the stability threshold for ``stability_count`` steps. A distance-to-plane step also
         counts the end-effector's own motion as change (ours): riding a region's boundary it may slide
         round an obstacle for a while with its height nearly still, which is progress, not a local
         minimum; stalled means neither the error nor the end-effector moves."""
         p = self.params
-        if self._crossing is not None and self._crossing.distance(position) <= 0.0:
+        if self._crossing is not None and self._crossing.distance(ee.position) <= 0.0:
             return "converged", f"{self.action}: crossed the plane {abs(self._crossing.offset):.3f} m high"
         lateral = self.spec.lateral_tolerance
         if norm <= p.error_norm and (lateral is None or math.hypot(err[0], err[1]) <= lateral):
             return "converged", f"{self.action}: converged, task error {norm:.4f} <= {p.error_norm}"
         change = math.dist(err, self._prev) if self.steps > 1 else math.inf
         if self._track_motion:
+            position = ee.xyz
             if self.steps > 1:
                 change = max(change, math.dist(position, self._prev_position))
             self._prev_position = position
