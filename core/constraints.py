@@ -22,6 +22,7 @@ from typing import Protocol, Sequence
 
 import numpy as np
 
+from core.buffers import writer
 from core.geometry import ConeTrunk, Cylinder, Line, Plane, PyramidTrunk
 from core.robot import DOWN, EndEffector
 
@@ -42,7 +43,7 @@ class Constraint(Protocol):
     def rows(self, ee: EndEffector, G: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
         """Write this constraint's ``n_rows`` rows over the end-effector twist into the views ``G``
         (n_rows x 6, W = G J), ``lower``, ``upper``. Every entry of ``G`` it ever makes nonzero it writes on
-        every call; the others it leaves alone (zero when ``G`` came zeroed)."""
+        every call; the others it leaves alone or writes 0.0 (zero when ``G`` came zeroed)."""
 
     def write(self, ee: EndEffector, A: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
         """Write this constraint's ``n_rows`` rows into the views ``A`` (n_rows x 6), ``lower``, ``upper``."""
@@ -53,13 +54,21 @@ class TwistRows:
 
     _twist = None
     bounded_below = False  # inequalities W qdot <= w: lower = -INF
+    _rows_buffer = _rows_write = None
 
     def write(self, ee: EndEffector, A: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
         """This constraint's ``n_rows`` rows of W (= G J) into ``A`` (n_rows x 6), ``lower``, ``upper``."""
         if self._twist is None:
             self._twist = np.zeros((self.n_rows, 6))
         self.rows(ee, self._twist, lower, upper)
-        np.dot(self._twist, ee.jacobian, out=A)
+        self._twist.dot(ee.jacobian, out=A)
+
+    def _rows_writer(self, G: np.ndarray, columns: int | None = None):
+        """:func:`core.buffers.writer` for ``G``, kept while the rows come in the same view (the controller
+        hands the same one every period)."""
+        if G is not self._rows_buffer:
+            self._rows_write, self._rows_buffer = writer(G, columns), G
+        return self._rows_write
 
 
 class BoxLimit(Protocol):
@@ -190,14 +199,18 @@ class ObjectCylinders(TwistRows):
         )
 
     def rows(self, ee, G, lower, upper):
-        G[:, :3] = self._gradients(ee.xyz, upper)
+        self._rows_writer(G, 3)(*self._gradients(ee.xyz, upper))  # the rows' linear parts; no angular part
         lower.fill(-INF)
 
-    def _gradients(self, point, upper) -> list[tuple[float, float, float]]:
-        """Each row's gradient over the guarded point ``point`` (three floats), and its bound into ``upper``."""
+    def _gradients(self, point, upper, lever=None) -> list[float]:
+        """Each row's gradient g over the guarded point ``point`` (three floats), the rows one after the
+        other in one list, and its bound into ``upper``. With ``lever`` v (three floats), each row is
+        [g; v x g] over the twist (the guard's, :class:`HeldObjectGuard`), else g alone."""
         px, py, pz = point
         s, values, on_line = self.slope, self.values, self.on_line
         eta_line, eta_plane = self.eta_line, self.eta_plane
+        if lever is not None:
+            vx, vy, vz = lever
         grads = []  # each row's gradient over p
         i = 0
         for bx, by, cut, R in self._geom:  # k is small: scalar arithmetic beats numpy here
@@ -208,15 +221,19 @@ class ObjectCylinders(TwistRows):
             vertical = pz - cut + s * radial if s else pz - cut
             if radial >= vertical:  # cylinder row: -J_{p,l} qdot <= eta_l (D - R^2), J_{p,l} = 2 r^T J_p
                 on_line[i] = True
-                grads.append((-2.0 * rx, -2.0 * ry, 0.0))
+                gx, gy, gz = -2.0 * rx, -2.0 * ry, 0.0
                 upper[i] = eta_line * (D - R * R)
                 values[i] = radial
             else:  # cut-plane (or roof) row: -grad(vertical)^T J_p qdot <= eta_pi vertical
                 on_line[i] = False
                 k = s / d if (s and d > 1e-12) else 0.0
-                grads.append((-k * rx, -k * ry, -1.0))
+                gx, gy, gz = -k * rx, -k * ry, -1.0
                 upper[i] = eta_plane * vertical
                 values[i] = vertical
+            if lever is None:
+                grads += (gx, gy, gz)
+            else:
+                grads += (gx, gy, gz, vy * gz - vz * gy, vz * gx - vx * gz, vx * gy - vy * gx)
             i += 1
         return grads
 
@@ -271,8 +288,7 @@ class HeldObjectGuard(ObjectCylinders):
         vx, vy, vz = r00 * ox + r01 * oy + r02 * oz, r10 * ox + r11 * oy + r12 * oz, r20 * ox + r21 * oy + r22 * oz  # R o
         px, py, pz = ee.xyz
         # over the twist, g^T J_c = g^T J_p - g^T [R o]x J_w = [g; (R o) x g]^T [J_p; J_w]
-        G[:] = [(gx, gy, gz, vy * gz - vz * gy, vz * gx - vx * gz, vx * gy - vy * gx)
-                for gx, gy, gz in self._gradients((px + vx, py + vy, pz + vz), upper)]
+        self._rows_writer(G)(*self._gradients((px + vx, py + vy, pz + vz), upper, (vx, vy, vz)))
         lower.fill(-INF)
 
     def fit_start(self, ee, clearance: float = 2e-3) -> list[str]:
@@ -467,7 +483,7 @@ class PointCone(TwistRows):
         R1 = max(R1 - self.safe, 0.0)  # the enforced trunk
         k = 2.0 * self._tan * R1  # 2 tan^2(phi) (h + h_c)
         # J_cone,p = (2 u - k n)^T J_p (eq. 4.23): the linear part of the twist row
-        G[0, :3] = 2.0 * ux - k * nx, 2.0 * uy - k * ny, 2.0 * uz - k * nz
+        self._rows_writer(G, 3)(2.0 * ux - k * nx, 2.0 * uy - k * ny, 2.0 * uz - k * nz)
         upper[0] = self.eta * (R1 * R1 - D2)  # eta_l D~_l (eqs. 4.17, 4.23)
         lower[0] = -INF
 
@@ -549,6 +565,7 @@ class JointBox:
         self._joints = list(zip(position._rates.tolist(), position._rate_lower.tolist(), position._rate_upper.tolist(),
                                 np.maximum(velocity._minus, -INF).tolist(), np.minimum(velocity.limit, INF).tolist()))
         self.finite = bool(np.all(velocity.limit < INF))
+        self._buffers = self._write_lower = self._write_upper = None
         """Whether every box it writes is finite (the velocity limits are): what
         :attr:`core.qp.ControlQP.box_ready` asks for."""
 
@@ -587,5 +604,7 @@ class JointBox:
                     h = t
                 lo.append(l)
                 hi.append(h if h > l else l)
-        lower[:] = lo
-        upper[:] = hi
+        if self._buffers is None or lower is not self._buffers[0] or upper is not self._buffers[1]:
+            self._buffers, self._write_lower, self._write_upper = (lower, upper), writer(lower), writer(upper)
+        self._write_lower(*lo)  # struct on the arrays' memory: a third of numpy's cost from a list
+        self._write_upper(*hi)

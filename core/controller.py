@@ -601,27 +601,29 @@ class MotionController:
         if self.objective is None:
             self._qdot_prev[:] = 0.0
             return StepResult(np.zeros(6), "converged", 0.0, {}, f"{self.action}: gripper action, the arm does not move")
+        qp = self._qp
+        if qp is not self._told:  # once per action: what its QP may take for granted, what a step reads
+            qp.box_ready = self._box is not None and self._box.finite  # JointBox writes the box as the QP takes it
+            qp.rows_bounded_below = any(getattr(c, "bounded_below", True) for c in self.constraints)
+            self._told = qp
+            self._step_reads = (self.params, self.objective, self._regularise, self._gain, self._views, self._twist)
+        p, objective, regularise, gain, views, twist = self._step_reads
         q = np.asarray(q, dtype=float)
         ee = self.robot.forward(q)
         self._world = world
         self._refresh(world, ee)
-        err, J = self.objective.evaluate(ee)
-        qp, p = self._qp, self.params
+        err, J = objective.evaluate(ee)
         H, g, Jt = qp.H, qp.g, J.T
         # ndarray.dot, not np.dot: the function's dispatch costs half as much again as a 6x6 product
         Jt.dot(J, out=H)
-        np.add(H, self._regularise, out=H)  # H = J^T J + lambda I (+ mu I)
+        np.add(H, regularise, out=H)  # H = J^T J + lambda I (+ mu I)
         Jt.dot(err, out=g)
-        np.multiply(g, self._gain, out=g)  # g = eta J^T x~
+        np.multiply(g, gain, out=g)  # g = eta J^T x~
         if p.smoothing:  # + mu ||qdot - qdot_prev||^2
             g -= p.smoothing * self._qdot_prev
-        for c, G, lo, hi in self._views:
+        for c, G, lo, hi in views:
             c.rows(ee, G, lo, hi)
-        self._twist.dot(ee.jacobian, out=qp.W)
-        if qp is not self._told:  # what this action's QP may take for granted, once
-            qp.box_ready = self._box is not None and self._box.finite  # JointBox writes the box as the QP takes it
-            qp.rows_bounded_below = any(getattr(c, "bounded_below", True) for c in self.constraints)
-            self._told = qp
+        twist.dot(ee.jacobian, out=qp.W)
         if p.max_acceleration and self._box is not None:
             # cannot slow down in time within the bound: widen it step by step, last drop it (this step only)
             solve = qp.solve

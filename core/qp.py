@@ -136,6 +136,9 @@ class ControlQP:
         self._row_signed_big = np.full((2, n_rows), BIG)
         self._row_signed_big[0] = -BIG
         self._unit = True  # whether W, lower and upper hold the unit rows (:meth:`_unit_rows`)
+        self._pass = (self.W, self._norms, self._squares, self._ones, self._norms_col, self._unit_W, self._zeros,
+                      self._positive, self._negative, self._box_lu, self._parts_t, self._part_reach, *self._part_views,
+                      self._largest, self.upper, self._redundant_hi, self._osqp_u_rows, self._row_big)
         self.box_ready = False
         """Set by whoever fills the box when it already has box_lo <= box_hi, all finite
         (:class:`core.constraints.JointBox` does): :meth:`solve` then takes it as it is."""
@@ -247,26 +250,26 @@ class ControlQP:
             self._box()
         if not self.m:
             return
-        W, norms = self.W, self._norms
-        np.multiply(W, W, out=self._squares)  # the row norms, as _row_norms (inline: every control period)
-        self._squares.dot(self._ones, out=norms)
+        # the arrays of this pass, looked up once (a few dozen attribute reads cost as much as two numpy calls)
+        (W, norms, squares, ones, norms_col, unit_W, zeros, positive, negative, box_lu, parts_t, part_reach,
+         p_lo, n_hi, p_hi, n_lo, largest, upper, redundant_hi, osqp_u_rows, row_big) = self._pass
+        np.multiply(W, W, out=squares)  # the row norms, as _row_norms (inline: every control period)
+        squares.dot(ones, out=norms)
         if min(norms.tolist()) < ZERO_ROW:
             self._row_norms()
         else:
             self.relaxed_rows = 0
             np.sqrt(norms, out=norms)
         self._unit = False
-        np.divide(W, self._norms_col, out=self._unit_W)  # unit rows, in CSC order
-        np.maximum(W, self._zeros, out=self._positive)
-        np.minimum(W, self._zeros, out=self._negative)
-        self._box_lu.dot(self._parts_t, out=self._part_reach)
-        p_lo, n_hi, p_hi, n_lo = self._part_views
-        largest = self._largest
+        np.divide(W, norms_col, out=unit_W)  # unit rows, in CSC order
+        np.maximum(W, zeros, out=positive)
+        np.minimum(W, zeros, out=negative)
+        box_lu.dot(parts_t, out=part_reach)
         np.add(p_hi, n_lo, out=largest)
         if not self.box_ready:  # a box of +-BIG: an infinite bound stays redundant
-            np.minimum(largest, self._row_big, out=largest)
-        np.less_equal(largest, self.upper, out=self._redundant_hi)
-        np.divide(self.upper, norms, out=self._osqp_u_rows)
+            np.minimum(largest, row_big, out=largest)
+        np.less_equal(largest, upper, out=redundant_hi)
+        np.divide(upper, norms, out=osqp_u_rows)
         bounded = self.rows_bounded_below
         if bounded or (bounded is None and max(self.lower.tolist()) > -BIG):  # a row with a lower bound (an equality)
             self._bounded_below = True
@@ -282,7 +285,7 @@ class ControlQP:
             self._bounded_below = False
             self._osqp_l_rows.fill(-BIG)
             self._redundant_lo.fill(True)
-        np.copyto(self._osqp_u_rows, self._row_big, where=self._redundant_hi)
+        np.copyto(osqp_u_rows, row_big, where=redundant_hi)
 
     @property
     def redundant_rows(self) -> int:
@@ -331,7 +334,12 @@ class ControlQP:
                 self._update_mat(Px, None, Ax, None)  # P_x, P_i, A_x, A_i: values only, same pattern
             else:
                 self._osqp.update(Px=Px, q=self.g, Ax=Ax, l=self._osqp_l, u=self._osqp_u)
-        info, sol = self._run_osqp()
+        if self._core is not None:  # _run_osqp, inline
+            core = self._core
+            self._core_solve()
+            info, sol = core.info, core.solution  # each access builds a new wrapper: read once
+        else:
+            info, sol = self._run_osqp()
         x = sol.x
         status = info.status_val
         if not (status == 1 and self._polishing and info.status_polish == 1):  # else polishing stays on (_polish_next)

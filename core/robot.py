@@ -28,6 +28,8 @@ from typing import ClassVar
 import numpy as np
 import pinocchio as pin
 
+from core.buffers import writer
+
 EE_FRAME = "j2s6s200_end_effector"
 URDF_RELATIVE = "kinova_description/robots/kinova.urdf"
 APPROACH_AXIS = 0
@@ -184,6 +186,7 @@ class Jaco:
         self._jaco_layout = plan == [(math.cos, 0), (math.sin, 0), (float, 1), (float, 2), (math.cos, 3), (math.sin, 3),
                                      (float, 4), (math.cos, 5), (math.sin, 5)]  # the j2s6s200's, as configuration() spells it out
         self._kinematics = (model, self.data, self.ee_id)
+        self._write_q9 = writer(self._q9)
         self._link_ids = {
             f.name: i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY
         }
@@ -200,7 +203,7 @@ class Jaco:
         """Pinocchio configuration (nq = 9) of the 6 joint angles ``q`` (a reused buffer)."""
         if self._jaco_layout:  # joints 1, 4, 6 continuous: one expression, every control period
             a0, a1, a2, a3, a4, a5 = (q if q.__class__ is np.ndarray else np.asarray(q, dtype=float)).tolist()
-            self._q9[:] = (cos(a0), sin(a0), a1, a2, cos(a3), sin(a3), a4, cos(a5), sin(a5))
+            self._write_q9(cos(a0), sin(a0), a1, a2, cos(a3), sin(a3), a4, cos(a5), sin(a5))
             return self._q9
         a = np.asarray(q, dtype=float).tolist()
         q9 = self._q9
