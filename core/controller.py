@@ -606,7 +606,8 @@ class MotionController:
             qp.box_ready = self._box is not None and self._box.finite  # JointBox writes the box as the QP takes it
             qp.rows_bounded_below = any(getattr(c, "bounded_below", True) for c in self.constraints)
             self._told = qp
-            self._step_reads = (self.params, self.objective, self._regularise, self._gain, self._views, self._twist)
+            rows = [(c.rows, G, lo, hi) for c, G, lo, hi in self._views]  # bound once
+            self._step_reads = (self.params, self.objective, self._regularise, self._gain, rows, self._twist)
         p, objective, regularise, gain, views, twist = self._step_reads
         q = np.asarray(q, dtype=float)
         ee = self.robot.forward(q)
@@ -621,8 +622,8 @@ class MotionController:
         np.multiply(g, gain, out=g)  # g = eta J^T x~
         if p.smoothing:  # + mu ||qdot - qdot_prev||^2
             g -= p.smoothing * self._qdot_prev
-        for c, G, lo, hi in views:
-            c.rows(ee, G, lo, hi)
+        for rows, G, lo, hi in views:
+            rows(ee, G, lo, hi)
         twist.dot(ee.jacobian, out=qp.W)
         if p.max_acceleration and self._box is not None:
             # cannot slow down in time within the bound: widen it step by step, last drop it (this step only)
@@ -681,7 +682,9 @@ class MotionController:
         if self._track_motion:
             position = ee.xyz
             if self.steps > 1:
-                change = max(change, math.dist(position, self._prev_position))
+                moved = math.dist(position, self._prev_position)
+                if moved > change:
+                    change = moved
             self._prev_position = position
         self._prev = err
         self._stable = self._stable + 1 if change < self._stability else 0

@@ -130,3 +130,21 @@ def test_the_end_effector_floats_are_its_pose():
     assert ee.xyz == ee.position.tolist() and ee.frame == ee.rotation.tolist()
     made = EndEffector(np.array([0.1, 0.2, 0.3]), np.eye(3), np.eye(6))
     assert made.xyz == [0.1, 0.2, 0.3] and made.frame == np.eye(3).tolist()
+
+
+def test_a_writer_puts_the_floats_where_numpy_would():
+    from core.buffers import writer
+
+    twist = np.full((5, 6), 7.0)
+    rows = twist[1:4]  # a contiguous view, as the controller hands a constraint its rows
+    values = RNG.normal(size=18).tolist()
+    writer(rows)(*values)
+    assert np.array_equal(rows, np.reshape(values, (3, 6))) and np.all(twist[[0, 4]] == 7.0)
+    writer(rows, 3)(*values[:9])  # the linear parts, the rest of each row zero
+    assert np.array_equal(rows[:, :3], np.reshape(values[:9], (3, 3))) and np.all(rows[:, 3:] == 0.0)
+    strided = np.full((6, 5), 7.0).T[1:4]  # not contiguous: through numpy
+    writer(strided, 3)(*values[:9])
+    assert np.array_equal(strided[:, :3], np.reshape(values[:9], (3, 3))) and np.all(strided[:, 3:] == 0.0)
+    box = np.zeros(6)
+    writer(box)(*range(6))
+    assert box.tolist() == [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]
