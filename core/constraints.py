@@ -199,7 +199,8 @@ class ObjectCylinders(TwistRows):
         )
 
     def rows(self, ee, G, lower, upper):
-        self._rows_writer(G, 3)(*self._gradients(ee.xyz, upper))  # the rows' linear parts; no angular part
+        write = self._rows_write if G is self._rows_buffer else self._rows_writer(G, 3)
+        write(*self._gradients(ee.xyz, upper))  # the rows' linear parts; no angular part
         lower.fill(-INF)
 
     def _gradients(self, point, upper, lever=None) -> list[float]:
@@ -288,7 +289,8 @@ class HeldObjectGuard(ObjectCylinders):
         vx, vy, vz = r00 * ox + r01 * oy + r02 * oz, r10 * ox + r11 * oy + r12 * oz, r20 * ox + r21 * oy + r22 * oz  # R o
         px, py, pz = ee.xyz
         # over the twist, g^T J_c = g^T J_p - g^T [R o]x J_w = [g; (R o) x g]^T [J_p; J_w]
-        self._rows_writer(G)(*self._gradients((px + vx, py + vy, pz + vz), upper, (vx, vy, vz)))
+        write = self._rows_write if G is self._rows_buffer else self._rows_writer(G)
+        write(*self._gradients((px + vx, py + vy, pz + vz), upper, (vx, vy, vz)))
         lower.fill(-INF)
 
     def fit_start(self, ee, clearance: float = 2e-3) -> list[str]:
@@ -483,7 +485,8 @@ class PointCone(TwistRows):
         R1 = max(R1 - self.safe, 0.0)  # the enforced trunk
         k = 2.0 * self._tan * R1  # 2 tan^2(phi) (h + h_c)
         # J_cone,p = (2 u - k n)^T J_p (eq. 4.23): the linear part of the twist row
-        self._rows_writer(G, 3)(2.0 * ux - k * nx, 2.0 * uy - k * ny, 2.0 * uz - k * nz)
+        write = self._rows_write if G is self._rows_buffer else self._rows_writer(G, 3)
+        write(2.0 * ux - k * nx, 2.0 * uy - k * ny, 2.0 * uz - k * nz)
         upper[0] = self.eta * (R1 * R1 - D2)  # eta_l D~_l (eqs. 4.17, 4.23)
         lower[0] = -INF
 

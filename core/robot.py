@@ -65,33 +65,23 @@ class EndEffector:
     and ``rotation`` are views of the robot's kinematics data that the next call overwrites (copy
     them to keep them). A plain slotted record, not frozen: it is built every control period.
 
-    :attr:`xyz` and :attr:`frame` are the position and rotation as Python floats, read once on first
-    use: every constraint of a control step does scalar arithmetic on them, and one ``tolist`` costs
-    about as much as the arithmetic. They are the pose at that first use (set ``position`` and
-    ``rotation`` before, not after).
+    ``xyz`` and ``frame`` are the position and rotation as Python floats ([x, y, z] and three rows of
+    three), read once when the record is made (:meth:`Jaco.forward` passes them; otherwise from
+    ``position`` and ``rotation``): every constraint of a control step does scalar arithmetic on
+    them, and one ``tolist`` costs about as much as the arithmetic.
     """
 
     position: np.ndarray
     rotation: np.ndarray
     jacobian: np.ndarray
-    _xyz: list | None = field(default=None, repr=False, compare=False)
-    _frame: list | None = field(default=None, repr=False, compare=False)
+    xyz: list[float] | None = field(default=None, repr=False, compare=False)
+    frame: list[list[float]] | None = field(default=None, repr=False, compare=False)
 
-    @property
-    def xyz(self) -> list[float]:
-        """``position`` as three floats [x, y, z]."""
-        xyz = self._xyz
-        if xyz is None:
-            xyz = self._xyz = self.position.tolist()
-        return xyz
-
-    @property
-    def frame(self) -> list[list[float]]:
-        """``rotation`` as three rows of three floats."""
-        frame = self._frame
-        if frame is None:
-            frame = self._frame = self.rotation.tolist()
-        return frame
+    def __post_init__(self) -> None:
+        if self.xyz is None:
+            self.xyz = np.asarray(self.position, dtype=float).tolist()
+        if self.frame is None:
+            self.frame = np.asarray(self.rotation, dtype=float).tolist()
 
     @property
     def approach(self) -> np.ndarray:
@@ -227,9 +217,16 @@ class Jaco:
     def forward(self, q: np.ndarray) -> EndEffector:
         """End-effector pose and world-frame Jacobian [J_p; J_w] at joint angles ``q``."""
         model, data, frame = self._kinematics
-        J = _frame_jacobian(model, data, self.configuration(q), frame, _WORLD_ALIGNED)
+        if self._jaco_layout:  # configuration(), inline: every control period
+            a0, a1, a2, a3, a4, a5 = (q if q.__class__ is np.ndarray else np.asarray(q, dtype=float)).tolist()
+            self._write_q9(cos(a0), sin(a0), a1, a2, cos(a3), sin(a3), a4, cos(a5), sin(a5))
+            q9 = self._q9
+        else:
+            q9 = self.configuration(q)
+        J = _frame_jacobian(model, data, q9, frame, _WORLD_ALIGNED)
         M = _frame_placement(model, data, frame)
-        return EndEffector(M.translation, M.rotation, J)
+        p, R = M.translation, M.rotation
+        return EndEffector(p, R, J, p.tolist(), R.tolist())
 
     def link_placements(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """World placement (4x4) of every link of the URDF at joint angles ``q`` (for a viewer)."""
