@@ -35,14 +35,14 @@ plane, and a region of interest of §5.4, both named by a :class:`Relaxation`:
   around the start (``lift_radius`` there, widening by ``lift_slope`` per metre risen); it ends as
   the end-effector crosses the plane at its exact pose's height. The object leaves its source
   upwards, and the base joint starts the carry's turn while the arm still rises;
-* hold: the plane at the height of ``inter`` (§3.3.2: the intermediate location stays in the
-  abstraction), inside a cone trunk whose disk on that plane lies *ahead*, above the destination
-  the next relaxed hold places into; ``inter`` becomes a safe height crossed on the way. Into a
-  region that holds objects, and into any square one, the relaxed hold that follows starts inside
-  its own region and goes straight down; into an empty circular region the disk is widened by
-  ``ConstraintParams.ahead_lean`` times the height still to go down, so the relaxed hold goes down
-  its leaning cone trunk (the thesis's, set up from where the hold ends) while the base joint still
-  turns;
+* hold: a plane (:func:`carry_height` into an empty region, the height of ``inter`` into one that
+  holds objects; §3.3.2: the intermediate location stays in the abstraction), inside a cone trunk
+  whose disk on that plane lies *ahead*, above the destination the next relaxed hold places into;
+  ``inter`` becomes a safe height crossed on the way. Into a region that holds objects the relaxed
+  hold that follows starts inside its own free disk's cone and goes straight down; into an empty
+  region the disk is widened by ``ConstraintParams.ahead_lean`` times the height still to go down,
+  so the relaxed hold goes down its leaning trunk (the thesis's, set up from where the hold ends)
+  while the base joint still turns;
 * post-place move: a crossing step like the post-grasp hold's, heading for the next pre-move's pose
   above the next object and keeping the rotation the place left (:attr:`Relaxation.keep_tilt`),
   up to the *clear* height: ``clear_margin`` above the cut plane of the object cylinders W(c_j)
@@ -50,7 +50,8 @@ plane, and a region of interest of §5.4, both named by a :class:`Relaxation`:
   end-effector back — never above the exact pose's height. The exact pre-move that follows goes on
   towards the same pose, its base joint already turning;
 * relaxed hold: the thesis's step; at level ``all`` its target is inset by ``landing_inset`` when it
-  lands in the whole target (:attr:`Relaxation.inset`);
+  lands in the whole target (:attr:`Relaxation.inset`), and a square target's planes take the gain
+  of the other relaxed regions (:attr:`Relaxation.relaxed_gain`);
 * pre-move and move stay exact: the move's centre line (eq. 4.12) must hold from its first step and
   the fingers must line up with a face before they reach the object (Table 5.1's "No" for the move;
   the pre-move is what the move needs). A relaxed pre-move would also buy no time: the exact one
@@ -118,6 +119,10 @@ class Relaxation:
     """Shrink the relaxed target by ``ConstraintParams.landing_inset`` on every side (ours): after a
     carry that turned while it rose, the held object swings in the fingers and lands up to a few
     millimetres beyond where the end-effector put it."""
+    relaxed_gain: bool = False
+    """The target region's rows take ``ConstraintParams.relaxed_region_eta``, the gain of every other
+    relaxed step's region, in place of Table 6.2's ``square_eta`` (ours): with the pyramid planes'
+    gain 1 a descent that leans in from beside the region was throttled to a crawl."""
 
 
 @dataclass(frozen=True)
@@ -166,7 +171,7 @@ TABLE_4_1: dict[ActionKind, ActionSpec] = {
                                                    relaxation=Relaxation(PLANE_CARRY, REGION_AHEAD, keep_orientation=True))),
     ActionKind.RELAXED_HOLD: ActionSpec("plane", _RELAXED_CARRY, EXCLUDE_HELD, relaxation=Relaxation(PLANE_TARGET, REGION_TARGET),
                                         relaxed=ActionSpec("plane", _RELAXED_CARRY, EXCLUDE_HELD,
-                                                           relaxation=Relaxation(PLANE_TARGET, REGION_TARGET, inset=True))),
+                                                           relaxation=Relaxation(PLANE_TARGET, REGION_TARGET, inset=True, relaxed_gain=True))),
     ActionKind.PLACE: ActionSpec(None),
     ActionKind.POST_PLACE_MOVE: ActionSpec("pose", _COMMON, EXCLUDE_ACTION_OBJECT,
                                            relaxed=ActionSpec("crossing", _RELAXED, EXCLUDE_ACTION_OBJECT, relaxation=_LIFT_OFF)),

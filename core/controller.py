@@ -363,7 +363,8 @@ class MotionController:
         if self.scene.region_shape == "square":
             self.region_of_interest = PyramidTrunk.around(plane, centre, self.scene.target_side_of(loc) - 2.0 * inset, ee.position,
                                                            margin=cp.region_margin, anchor=self.params.error_norm)
-            out = [pyramid_planes(self.region_of_interest, cp.square_eta, cp.square_safe)]
+            eta = cp.relaxed_region_eta if self.spec.relaxation.relaxed_gain else cp.square_eta
+            out = [pyramid_planes(self.region_of_interest, eta, cp.square_safe)]
         else:
             self.region_of_interest = ConeTrunk.around(plane, centre, self.scene.target_radius_of(loc) - inset, ee.position,
                                                        margin=cp.region_margin, anchor=self.params.error_norm)

@@ -66,10 +66,11 @@ class ConstraintParams:
     # extra room (m) at the start height of the cone trunk ahead: the arm still rises from the step before (ours)
     ahead_margin: float = 0.02
     # per region shape, the lean (horizontal per vertical) of the relaxed hold after a hold heading into an empty region
-    # (ours): circular regions 1.0 (the thesis tasks 5% faster); square ones 0: a pyramid trunk's planes have gain
-    # square_eta = 1 (Table 6.2), and sliding down a leaning one throttled the descent to about 1/s (tasks 5% slower)
-    ahead_lean: tuple[tuple[str, float], ...] = (("circle", 1.0), ("square", 0.0))
-    # gain of the point-cone of the relaxed steps other than the relaxed hold (lift cone, cone trunk ahead) (ours)
+    # (ours): 1.0 for both (of 0-2 tried; python -m core.bench execution). Square regions had 0 while the relaxed hold's
+    # pyramid planes kept Table 6.2's gain square_eta = 1, which throttled a leaning descent to about 1/s; at level all
+    # they take relaxed_region_eta (Relaxation.relaxed_gain). A square lean of 1.75 stalled a thesis task on a guard
+    ahead_lean: tuple[tuple[str, float], ...] = (("circle", 1.0), ("square", 1.0))
+    # gain of the regions of the relaxed steps at level all (lift cone, cone trunk ahead, the relaxed hold's pyramid) (ours)
     relaxed_region_eta: float = 50.0
     # held-object guard W(c_j^held) (ours, issue 9): cylinders of radius r_held + r_j + guard_margin around
     # every resting object, evaluated at the held object's centre, under a conical roof of this slope

@@ -117,6 +117,28 @@ def test_relaxed_hold_reaches_the_target_inside_the_region_of_interest(robot, sh
     assert "cylinder:cup" not in res.distances  # the held object has no cylinder
 
 
+@pytest.mark.parametrize("shape", ["square", "circle"])
+def test_relaxed_hold_at_level_all_insets_the_target_and_takes_the_relaxed_gain(robot, shape):
+    """Level place: the thesis's relaxed target (L_d, r_d) and Table 6.2's gain; level all: the same
+    target inset by landing_inset on every side, a square's planes at relaxed_region_eta."""
+    scene = small_scene(shape)
+    action = ExecutedAction(ActionKind.RELAXED_HOLD, "cup", "dst")
+    sizes, gains = {}, {}
+    for level in ("place", "all"):
+        ctrl = MotionController(scene, robot, params=ControllerParams(relax=level))
+        ctrl.begin(action, np.array(HOME), holding(scene))
+        roi = ctrl.region_of_interest
+        sizes[level] = roi.side if shape == "square" else roi.radius
+        gains[level] = next(c for c in ctrl.constraints if c.name in ("W(pi_4..7)", "W(l_cone^point)")).eta
+    inset = ctrl.cp.landing_inset
+    assert sizes["place"] == pytest.approx(scene.target_side if shape == "square" else scene.target_radius)
+    assert sizes["all"] == pytest.approx(sizes["place"] - (2 * inset if shape == "square" else inset))
+    if shape == "square":
+        assert (gains["place"], gains["all"]) == (ctrl.cp.square_eta, ctrl.cp.relaxed_region_eta)
+    else:
+        assert gains["place"] == gains["all"] == ctrl.cp.point_cone_eta
+
+
 def test_move_follows_the_centre_line_to_the_grasp_pose(robot):
     scene = small_scene()
     ctrl = MotionController(scene, robot)
@@ -174,14 +196,17 @@ def test_the_controller_follows_a_region_that_moves(robot):
 def test_target_behind_a_wall_stalls_with_a_reason(robot):
     wall = {"w": {"center": [-0.06, 0.0, 0.4], "size": [0.02, 1.2, 0.8], "normal": [1.0, 0.0, 0.0], "margin": 0.02}}
     scene = small_scene(dst=(-0.3, 0.35), walls=wall)
-    ctrl = MotionController(scene, robot, params=ControllerParams(max_steps=4000))
-    world = holding(scene)
-    q, res, samples = run(ctrl, ExecutedAction(ActionKind.RELAXED_HOLD, "cup", "dst"), np.array(HOME), world)
-    assert res.status == "stalled"
-    assert "stalled at task error" in res.message and "relaxed hold cup @ dst" in res.message
-    assert "w (" in res.message  # names the wall it is pressed against
-    assert len(samples) < 4000
-    check_safe(robot, samples)
+    for level in ("place", "all"):
+        ctrl = MotionController(scene, robot, params=ControllerParams(max_steps=4000, relax=level))
+        world = holding(scene)
+        q, res, samples = run(ctrl, ExecutedAction(ActionKind.RELAXED_HOLD, "cup", "dst"), np.array(HOME), world)
+        assert res.status == "stalled"
+        assert "stalled at task error" in res.message and "relaxed hold cup @ dst" in res.message
+        assert "blocked by" in res.message  # names the constraints it is pressed against
+        if level == "place":  # the thesis's pyramid (gain 1) lets it reach the wall; at level all the
+            assert "w (" in res.message  # relaxed gain holds it back at the robot axis first
+        assert len(samples) < 4000
+        check_safe(robot, samples)
 
 
 def test_pose_target_behind_a_wall_stalls(robot):
