@@ -363,7 +363,10 @@ class MotionController:
         if self.scene.region_shape == "square":
             self.region_of_interest = PyramidTrunk.around(plane, centre, self.scene.target_side_of(loc) - 2.0 * inset, ee.position,
                                                            margin=cp.region_margin, anchor=self.params.error_norm)
-            eta = cp.relaxed_region_eta if self.spec.relaxation.relaxed_gain else cp.square_eta
+            # the relaxed gain only on a straight way in: from the far side of the robot axis (after the exact hold to
+            # inter) the fast planes pressed the end-effector against W(l_z); Table 6.2's gain 1 slides it round
+            fast = self.spec.relaxation.relaxed_gain and self._clear_of_axis(ee.position, centre)
+            eta = cp.relaxed_region_eta if fast else cp.square_eta
             out = [pyramid_planes(self.region_of_interest, eta, cp.square_safe)]
         else:
             self.region_of_interest = ConeTrunk.around(plane, centre, self.scene.target_radius_of(loc) - inset, ee.position,
@@ -401,11 +404,16 @@ class MotionController:
         else:  # half the free disk: the relaxed hold then starts well inside its own cone and goes straight down
             goal, radius = spot.center, spot.radius / 2.0
         goal = goal + self._grasp_offset(ee, world)
-        a, b, base = ee.position[:2], goal[:2], self.robot.base[:2]
+        return (goal, radius) if self._clear_of_axis(ee.position, goal) else None
+
+    def _clear_of_axis(self, start, goal) -> bool:
+        """Whether the straight way from ``start`` to ``goal`` (seen from above) keeps ``ahead_clearance``
+        outside the robot-axis cylinder W(l_z): sliding round the cylinder towards a target is a local
+        minimum for a step that heads straight for it."""
+        a, b, base = np.asarray(start)[:2], np.asarray(goal)[:2], self.robot.base[:2]
         ab = b - a
         t = float(np.clip((base - a) @ ab / max(float(ab @ ab), 1e-12), 0.0, 1.0))
-        passing = float(np.linalg.norm(a + t * ab - base))
-        return (goal, radius) if passing >= self.cp.axis_radius + self.cp.ahead_clearance else None
+        return float(np.linalg.norm(a + t * ab - base)) >= self.cp.axis_radius + self.cp.ahead_clearance
 
     # ---- the held object and the objects already resting (issue 9) ---------------------------------
     @property
