@@ -177,7 +177,7 @@ class MotionController:
         q = np.asarray(q, dtype=float)
         ee = self.robot.forward(q)
         self._start = _copy_ee(ee)
-        if spec.relaxation is not None and spec.relaxation.region == A.REGION_AHEAD and self._ahead(ee, world) is None:
+        if spec.relaxation is not None and spec.relaxation.region == A.REGION_AHEAD and not self._goes_ahead(ee, world):
             spec = self.spec = TABLE_4_1[action.kind]  # no straight way ahead: the exact step
         cp, scene = self.cp, self.scene
         self._cyl_names = A.cylinder_objects(spec, action.object, world)
@@ -199,14 +199,8 @@ class MotionController:
         if spec.objective == "pose":
             self.objective = PoseObjective(*self._pose_target(world, ee))
         elif spec.objective == "crossing":
-            rotation = ee.rotation.copy() if spec.relaxation.keep_tilt else pointing_down(A.ee_yaw(ee.rotation))
-            w = self.cp.lift_weight
             self._crossing = self._plane(world, ee)
-            heading = self._heading(ee, world)
-            # at least clear_margin beyond the plane, so that the step crosses it at speed, not in the limit
-            crossing_z = abs(self._crossing.offset)
-            heading[2] = max(heading[2], crossing_z + self.cp.clear_margin)
-            self.objective = PoseObjective(heading, rotation, weights=(1.0, 1.0, w, w, w, w))
+            self.objective = self._crossing_objective(ee, world)
         elif spec.relaxation.keep_orientation or self.free_space is not None:
             # into a free disk of a shared region (issue 9): hold the gripper down as it goes, so the free
             # rotation does not tilt it against the line-cone, at the yaw whose open fingers miss the objects
@@ -272,11 +266,23 @@ class MotionController:
         landing = self._next_landing(ee, world)
         return None if landing is None or landing[1] is None else self._landing_yaw(landing[1], ee, world)
 
+    def _crossing_objective(self, ee, world: WorldState) -> PoseObjective:
+        """A crossing step's objective (ours): a pose heading for :meth:`_heading`, at least
+        ``clear_margin`` beyond the plane the step ends on (so it crosses that plane at speed, not in
+        the limit), with the start's rotation (tilt included with ``keep_tilt``, else pointing down at
+        the start's yaw); height and rotation weigh ``lift_weight`` times the horizontal distance."""
+        relaxation, w = self.spec.relaxation, self.cp.lift_weight
+        rotation = ee.rotation.copy() if relaxation.keep_tilt else pointing_down(A.ee_yaw(ee.rotation))
+        heading = self._heading(ee, world)
+        heading[2] = max(heading[2], abs(self._crossing.offset) + self.cp.clear_margin)
+        return PoseObjective(heading, rotation, weights=(1.0, 1.0, w, w, w, w))
+
     def _heading(self, ee, world: WorldState) -> np.ndarray:
         """Where a crossing step heads (ours): the position the step after it goes to, so the base joint
         starts turning while the arm still rises. Before a pre-move its pose target above the next
-        object; before a hold the disk it heads for at the height of ``inter`` (:meth:`_ahead`), or
-        ``inter`` itself; otherwise straight up to the exact step's pose."""
+        object; before a hold the disk that hold heads for (:meth:`_ahead`) at the plane it carries at
+        (:func:`core.actions.carry_height` into an empty region, else the height of ``inter``), or
+        ``inter`` itself; otherwise the exact step's pose."""
         then, scene = self.then, self.scene
         if then is not None and then.kind is ActionKind.PRE_MOVE and then.object in world.objects:
             return pose_target(then.kind, then.object, then.location, world, scene, ee)[0].copy()
@@ -405,6 +411,13 @@ class MotionController:
             goal, radius = spot.center, spot.radius / 2.0
         goal = goal + self._grasp_offset(ee, world)
         return (goal, radius) if self._clear_of_axis(ee.position, goal) else None
+
+    def _goes_ahead(self, ee, world: WorldState) -> bool:
+        """Whether a hold can head for the disk ahead (:meth:`_ahead`): there is one, and the start lies
+        more than the trunk's anchor (``error_norm``) from the plane the hold goes to. A hold that starts
+        on that plane already (set up again after a replan) would get a cylinder round the disk that
+        leaves it outside (a campaign run: the QP infeasible at its first step, point-cone -166 mm)."""
+        return self._ahead(ee, world) is not None and self._plane(world, ee).distance(ee.position) > self.params.error_norm
 
     def _clear_of_axis(self, start, goal) -> bool:
         """Whether the straight way from ``start`` to ``goal`` (seen from above) keeps ``ahead_clearance``

@@ -55,17 +55,18 @@ def ik(robot, position, rotation, q0):
     return q
 
 
-def run(ctrl, action, q, world, max_steps=6000, on_step=None):
-    """Integrate q under the controller; returns final q, last result and per-step samples."""
+def run(ctrl, action, q, world, max_steps=6000, on_step=None, then=None, later=None):
+    """Integrate q under the controller (``then``, ``later``: the actions after, for begin); returns
+    final q, last result and per-step samples."""
     robot = ctrl.robot
-    ctrl.begin(action, q, world)
+    ctrl.begin(action, q, world, then, later)
     samples = []
     for k in range(max_steps):
         if on_step:
             on_step(k, world)
         res = ctrl.step(q, world)
         ee = robot.forward(q)
-        samples.append(dict(p=ee.position.copy(), approach=ee.approach.copy(), q=q.copy(), d=dict(res.distances)))
+        samples.append(dict(p=ee.position.copy(), R=ee.rotation.copy(), approach=ee.approach.copy(), q=q.copy(), d=dict(res.distances)))
         if res.done:
             return q, res, samples
         q = q + res.qdot * ctrl.params.period
@@ -137,6 +138,27 @@ def test_relaxed_hold_at_level_all_insets_the_target_and_takes_the_relaxed_gain(
         assert (gains["place"], gains["all"]) == (ctrl.cp.square_eta, ctrl.cp.relaxed_region_eta)
     else:
         assert gains["place"] == gains["all"] == ctrl.cp.point_cone_eta
+
+
+def test_a_hold_that_starts_on_its_carry_plane_outside_the_disk_ahead_is_the_exact_hold(robot):
+    """Level all: a hold set up (again, after a replan) on the plane it carries at, outside the disk
+    ahead, gets the exact hold to inter, whose first step is feasible; from below that plane it heads
+    ahead as usual (a cone trunk from the start onto the disk)."""
+    from core.actions import carry_height
+
+    scene = small_scene()
+    world = holding(scene)
+    carry = carry_height(world, scene)
+    assert carry < scene.robot.inter[2]  # into the empty dst: lower than inter
+    hold, then = ExecutedAction(ActionKind.HOLD, "cup", "inter"), ExecutedAction(ActionKind.RELAXED_HOLD, "cup", "dst")
+    for z, relaxed in ((carry, False), (carry - 0.05, True)):
+        q = ik(robot, np.array([0.40, 0.05, z]), pointing_down(0.0), HOME)
+        ctrl = MotionController(scene, robot, params=ControllerParams(relax="all"))
+        ctrl.begin(hold, q, world, then)
+        assert (ctrl.objective.kind == "plane") == relaxed
+        assert (ctrl.region_of_interest is not None) == relaxed
+        res = ctrl.step(q, world)
+        assert res.ok, res.message
 
 
 def test_move_follows_the_centre_line_to_the_grasp_pose(robot):
@@ -299,16 +321,8 @@ def test_relaxed_lift_turns_towards_the_carry_while_it_rises_in_its_lift_cone(ro
     exact_z = src[2] + 0.08 + scene.robot.approach_height
     lift = ExecutedAction(ActionKind.POST_GRASP_HOLD, "cup", "src")
     ctrl = MotionController(scene, robot, params=ControllerParams(relax="all"))
-    world = holding(scene)
-    ctrl.begin(lift, grasp, world, ExecutedAction(ActionKind.HOLD, "cup", "inter"), ExecutedAction(ActionKind.RELAXED_HOLD, "cup", "dst"))
-    samples, q = [], grasp
-    for _ in range(2000):
-        res = ctrl.step(q, world)
-        ee = robot.forward(q)
-        samples.append(dict(p=ee.position.copy(), approach=ee.approach.copy(), q=q.copy(), d=dict(res.distances)))
-        if res.done:
-            break
-        q = q + res.qdot * ctrl.params.period
+    q, res, samples = run(ctrl, lift, grasp, holding(scene), then=ExecutedAction(ActionKind.HOLD, "cup", "inter"),
+                          later=ExecutedAction(ActionKind.RELAXED_HOLD, "cup", "dst"))
     assert res.status == "converged" and "crossed" in res.message, res.message
     check_safe(robot, samples)
     _in_lift_cone(ctrl, samples)
@@ -336,15 +350,8 @@ def test_relaxed_post_place_move_heads_for_the_next_object_and_crosses_the_clear
     src, other = world.region("src"), world.region("other")
     place = ik(robot, src + [0, 0, scene.robot.grasp_height], pointing_down(0.0), HOME)
     ctrl = MotionController(scene, robot, params=ControllerParams(relax="all"))
-    ctrl.begin(ExecutedAction(ActionKind.POST_PLACE_MOVE, "cup", "src"), place, world, ExecutedAction(ActionKind.PRE_MOVE, "box", "other"))
-    samples, q = [], place
-    for _ in range(2000):
-        res = ctrl.step(q, world)
-        ee = robot.forward(q)
-        samples.append(dict(p=ee.position.copy(), approach=ee.approach.copy(), q=q.copy(), d=dict(res.distances), R=ee.rotation.copy()))
-        if res.done:
-            break
-        q = q + res.qdot * ctrl.params.period
+    q, res, samples = run(ctrl, ExecutedAction(ActionKind.POST_PLACE_MOVE, "cup", "src"), place, world,
+                          then=ExecutedAction(ActionKind.PRE_MOVE, "box", "other"))
     assert res.status == "converged" and "crossed" in res.message, res.message
     check_safe(robot, samples)
     _in_lift_cone(ctrl, samples)
