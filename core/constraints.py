@@ -568,33 +568,24 @@ class JointBox:
         self._joints = list(zip(position._rates.tolist(), position._rate_lower.tolist(), position._rate_upper.tolist(),
                                 np.maximum(velocity._minus, -INF).tolist(), np.minimum(velocity.limit, INF).tolist()))
         self.finite = bool(np.all(velocity.limit < INF))
-        self._buffers = self._write_lower = self._write_upper = None
         """Whether every box it writes is finite (the velocity limits are): what
         :attr:`core.qp.ControlQP.box_ready` asks for."""
+        self._buffers = self._write_lower = self._write_upper = None
 
     def write(self, q, lower, upper, previous=None, dv: float | None = None):
         """Overwrite ``lower`` and ``upper`` with the box at ``q``; with ``previous`` and ``dv``, also
         lower = max(lower, min(previous - dv, upper)), then upper = min(upper, max(previous + dv, lower));
         last upper = max(upper, lower)."""
         lo, hi = [], []  # comparisons, not min()/max(): a builtin call costs more than the arithmetic
-        if dv is None:
-            for qi, (k, a, b, vmin, vmax) in zip(q.tolist(), self._joints):
-                kq = k * qi
-                l, h = a - kq, b - kq
-                if l < vmin:
-                    l = vmin
-                if h > vmax:
-                    h = vmax
-                lo.append(l)
-                hi.append(h if h > l else l)
-        else:
-            for qi, pi, (k, a, b, vmin, vmax) in zip(q.tolist(), previous.tolist(), self._joints):
-                kq = k * qi
-                l, h = a - kq, b - kq
-                if l < vmin:
-                    l = vmin
-                if h > vmax:
-                    h = vmax
+        bounded = dv is not None
+        for qi, pi, (k, a, b, vmin, vmax) in zip(q.tolist(), (previous if bounded else q).tolist(), self._joints):
+            kq = k * qi
+            l, h = a - kq, b - kq
+            if l < vmin:
+                l = vmin
+            if h > vmax:
+                h = vmax
+            if bounded:
                 t = pi - dv  # l = max(l, min(previous - dv, h))
                 if t > h:
                     t = h
@@ -605,8 +596,8 @@ class JointBox:
                     t = l
                 if t < h:
                     h = t
-                lo.append(l)
-                hi.append(h if h > l else l)
+            lo.append(l)
+            hi.append(h if h > l else l)
         if self._buffers is None or lower is not self._buffers[0] or upper is not self._buffers[1]:
             self._buffers, self._write_lower, self._write_upper = (lower, upper), writer(lower), writer(upper)
         self._write_lower(*lo)  # struct on the arrays' memory: a third of numpy's cost from a list

@@ -144,9 +144,7 @@ class MotionController:
         self._world: WorldState | None = None
         self._qp: ControlQP | None = None
         self._qdot_prev = np.zeros(6)  # last commanded joint velocity, kept across actions
-        self._tmp6 = np.zeros(6)
         self._cylinder_poses = self._guard_poses = None  # the object poses last read (bytes), _refresh
-        self._told = None  # the QP told what it may take for granted (step)
 
     # ---- set-up --------------------------------------------------------------------------------
     def begin(self, action: ExecutedAction, q: np.ndarray, world: WorldState, then: ExecutedAction | None = None,
@@ -251,7 +249,11 @@ class MotionController:
         p = self.params
         self._gain = np.full(6, float(p.gain))
         self._widened_dv = [None if w is None else w * p.max_acceleration * p.period for w in ACCELERATION_WIDENING]
-        self._widened = [None if dv is None else np.full(6, dv) for dv in self._widened_dv]
+        # what this action's QP may take for granted, and what a step reads (bound once)
+        qp.box_ready = self._box is not None and self._box.finite  # JointBox writes the box as the QP takes it
+        qp.rows_bounded_below = any(getattr(c, "bounded_below", True) for c in self.constraints)
+        rows = [(c.rows, G, lo, hi) for c, G, lo, hi in self._views]
+        self._step_reads = (self.params, self.objective, self._regularise, self._gain, rows, self._twist)
 
     def _pose_target(self, world: WorldState, ee) -> tuple[np.ndarray, np.ndarray]:
         """Table 4.1's pose target (:func:`core.actions.pose_target`), turned to the landing yaw when
@@ -624,12 +626,6 @@ class MotionController:
             self._qdot_prev[:] = 0.0
             return StepResult(np.zeros(6), "converged", 0.0, {}, f"{self.action}: gripper action, the arm does not move")
         qp = self._qp
-        if qp is not self._told:  # once per action: what its QP may take for granted, what a step reads
-            qp.box_ready = self._box is not None and self._box.finite  # JointBox writes the box as the QP takes it
-            qp.rows_bounded_below = any(getattr(c, "bounded_below", True) for c in self.constraints)
-            self._told = qp
-            rows = [(c.rows, G, lo, hi) for c, G, lo, hi in self._views]  # bound once
-            self._step_reads = (self.params, self.objective, self._regularise, self._gain, rows, self._twist)
         p, objective, regularise, gain, views, twist = self._step_reads
         q = np.asarray(q, dtype=float)
         ee = self.robot.forward(q)
@@ -647,7 +643,7 @@ class MotionController:
         for rows, G, lo, hi in views:
             rows(ee, G, lo, hi)
         twist.dot(ee.jacobian, out=qp.W)
-        if p.max_acceleration and self._box is not None:
+        if p.max_acceleration and self._box is not None:  # JointBox (W(qdot), in every row of Table 4.1) takes the bound
             # cannot slow down in time within the bound: widen it step by step, last drop it (this step only)
             solve = qp.solve
             for dv in self._widened_dv:  # max_acceleration * T times each ACCELERATION_WIDENING factor
@@ -656,24 +652,6 @@ class MotionController:
                 if res.status == "solved":
                     break
                 solve = qp.resolve  # the same rows, a wider box
-        elif p.max_acceleration:
-            self._joint_box(q)
-            lo, hi, t = qp.box_lo, qp.box_hi, self._tmp6
-            prev = self._qdot_prev
-            solve = qp.solve
-            for dv in self._widened:  # max_acceleration * T times each ACCELERATION_WIDENING factor, as arrays
-                if dv is not None:  # lo = max(lo, min(prev - dv, hi)), then hi = min(hi, max(prev + dv, lo))
-                    np.subtract(prev, dv, out=t)
-                    np.minimum(t, hi, out=t)
-                    np.maximum(lo, t, out=lo)
-                    np.add(prev, dv, out=t)
-                    np.maximum(t, lo, out=t)
-                    np.minimum(hi, t, out=hi)
-                res = solve()
-                if res.status == "solved":
-                    break
-                solve = qp.resolve  # the same rows, a wider box
-                self._joint_box(q)  # the box again for the next, wider try
         else:
             self._joint_box(q)
             res = qp.solve()

@@ -334,12 +334,7 @@ class ControlQP:
                 self._update_mat(Px, None, Ax, None)  # P_x, P_i, A_x, A_i: values only, same pattern
             else:
                 self._osqp.update(Px=Px, q=self.g, Ax=Ax, l=self._osqp_l, u=self._osqp_u)
-        if self._core is not None:  # _run_osqp, inline
-            core = self._core
-            self._core_solve()
-            info, sol = core.info, core.solution  # each access builds a new wrapper: read once
-        else:
-            info, sol = self._run_osqp()
+        info, sol = self._run_osqp()
         x = sol.x
         status = info.status_val
         if not (status == 1 and self._polishing and info.status_polish == 1):  # else polishing stays on (_polish_next)
@@ -368,17 +363,15 @@ class ControlQP:
     def _polish_next(self, info, sol) -> None:
         """Polish the next solve only if this one had an active constraint (a nonzero dual).
 
-        A solve polished with success had one (its polished dual is that of the active set): polishing
-        stays on without reading the dual back (``status_polish`` is 1 only then; OSQP leaves it as it
-        was on a solve it did not polish).
+        A solve polished with success had one (its polished dual is that of the active set): the caller
+        then leaves polishing on without this call, and without reading the dual back (``status_polish``
+        is 1 only then; OSQP leaves it as it was on a solve it did not polish).
 
         OSQP 1.x prints "Polishing not needed - no active set detected" on every solve whose optimum
         has no active constraint, whatever ``verbose`` says (osqp/osqp#785); polishing such a
         solve does nothing anyway. The few lines left (OSQP guesses the active set on its scaled
         data) are dropped by :mod:`core.solver_output` in the CLIs and the studio. Consecutive control steps share their active set almost always.
         """
-        if self._polishing and info.status_val == 1 and info.status_polish == 1:
-            return
         y = sol.y
         active = y is not None and float(y.dot(y)) > 1e-18  # a nonzero dual: ||y|| > 1e-9
         if active != self._polishing:

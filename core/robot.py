@@ -217,12 +217,7 @@ class Jaco:
     def forward(self, q: np.ndarray) -> EndEffector:
         """End-effector pose and world-frame Jacobian [J_p; J_w] at joint angles ``q``."""
         model, data, frame = self._kinematics
-        if self._jaco_layout:  # configuration(), inline: every control period
-            a0, a1, a2, a3, a4, a5 = (q if q.__class__ is np.ndarray else np.asarray(q, dtype=float)).tolist()
-            self._write_q9(cos(a0), sin(a0), a1, a2, cos(a3), sin(a3), a4, cos(a5), sin(a5))
-            q9 = self._q9
-        else:
-            q9 = self.configuration(q)
+        q9 = self.configuration(q)
         J = _frame_jacobian(model, data, q9, frame, _WORLD_ALIGNED)
         M = _frame_placement(model, data, frame)
         p, R = M.translation, M.rotation
