@@ -56,8 +56,14 @@ plane, and a region of interest of §5.4, both named by a :class:`Relaxation`:
   the fingers must line up with a face before they reach the object (Table 5.1's "No" for the move;
   the pre-move is what the move needs). A relaxed pre-move would also buy no time: the exact one
   already takes within 6% of its joint floor (the base joint turns at its velocity limit, 87 of the
-  93 s of the pre-moves of ``python -m core.bench execution``). Grasp and place only open or close
-  the fingers.
+  93 s of the pre-moves of ``python -m core.bench execution``);
+* place: ends on *release* (:attr:`ActionSpec.ends_on_release`): as soon as the fingers have let go
+  of the object (neither touches it, it rests on the table, both are open within
+  ``ExecutionConfig.release_opening``), read from the simulation, not after the fixed opening time
+  ``release_seconds``. What a place must achieve is the release; the crossing step after it then
+  lifts the open gripper straight up while the fingers finish opening;
+* grasp stays exact: the fingers close for ``grasp_seconds``, and the grasp counts only if both
+  touch the object.
 
 Every relaxed step keeps all the constraints of its exact row and adds its region.
 """
@@ -146,6 +152,12 @@ class ActionSpec:
     where nothing stands near, and the relaxed hold then only keeps that yaw on its way down, so the
     fingers open clear of the neighbours."""
 
+    ends_on_release: bool = False
+    """A place that ends as soon as the fingers have let go of the object (neither touches it, it
+    rests on the table, both fingers open within ``ExecutionConfig.release_opening``), measured in
+    the simulation, instead of after ``ExecutionConfig.release_seconds`` of opening (ours, level
+    ``all``): what a place must achieve is the release, not a settled, fully open gripper."""
+
     def at(self, level: str) -> "ActionSpec":
         """This row at relax level ``level`` (one of :data:`RELAX_LEVELS`)."""
         if level not in RELAX_LEVELS:
@@ -172,7 +184,7 @@ TABLE_4_1: dict[ActionKind, ActionSpec] = {
     ActionKind.RELAXED_HOLD: ActionSpec("plane", _RELAXED_CARRY, EXCLUDE_HELD, relaxation=Relaxation(PLANE_TARGET, REGION_TARGET),
                                         relaxed=ActionSpec("plane", _RELAXED_CARRY, EXCLUDE_HELD,
                                                            relaxation=Relaxation(PLANE_TARGET, REGION_TARGET, inset=True, relaxed_gain=True))),
-    ActionKind.PLACE: ActionSpec(None),
+    ActionKind.PLACE: ActionSpec(None, relaxed=ActionSpec(None, ends_on_release=True)),
     ActionKind.POST_PLACE_MOVE: ActionSpec("pose", _COMMON, EXCLUDE_ACTION_OBJECT,
                                            relaxed=ActionSpec("crossing", _RELAXED, EXCLUDE_ACTION_OBJECT, relaxation=_LIFT_OFF)),
 }

@@ -36,7 +36,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from core.actions import WorldState
+from core.actions import TABLE_4_1, WorldState
 from core.controller import ControlError, MotionController, RegionFull, StepResult
 from core.geometry import PyramidTrunk
 from core.robot import DOWN, Jaco
@@ -75,7 +75,12 @@ class ExecutionConfig:
     grasp_seconds: float = 0.5
     """Time given to the fingers to close on the object."""
     release_seconds: float = 0.4
-    """Time given to the fingers to open."""
+    """Time given to the fingers to open (at most, for a place that ends on release:
+    :attr:`core.actions.ActionSpec.ends_on_release`)."""
+    release_opening: float = 0.1
+    """How close (rad) to fully open both finger joints must be for a place that ends on release
+    (the pads let go of the cuboid at once; from holding it, 0.6 rad closed, they reach 0.1 within
+    about 50 ms)."""
     slip_tolerance: float = 0.02
     """Drift (m) of the held object relative to the hand that counts as slipping from the grasp."""
     contact_grace: float = 0.1
@@ -402,12 +407,17 @@ class Executor:
         self._roi = None
         return None
 
+    def _released(self, action: ExecutedAction) -> bool:
+        """Whether a place that ends on release (Table 4.1's relaxed column) has let go of its object."""
+        spec = TABLE_4_1[action.kind].at(self.controller.params.relax)
+        return spec.ends_on_release and self.world.released(action.object, self.config.release_opening)
+
     def _gripper_step(self, action: ExecutedAction) -> StepReport:
         self.last = None
         self._sample({})
         self.world.control_step(np.zeros(6))
         self.records[-1].steps += 1
-        if self.world.time + 1e-9 < self._phase_end:
+        if self.world.time + 1e-9 < self._phase_end and not self._released(action):
             return StepReport("running", "", self.index)
         if action.kind is ActionKind.GRASP:
             if not self.world.is_grasped(action.object):

@@ -113,6 +113,27 @@ BOUNDARY_RIDERS = ("approach_cone", "point_cone")
 cone limit and slides down the cone trunk's side); checked separately below."""
 
 
+def test_the_place_lets_go_before_the_arm_leaves(run):
+    """What a place must achieve is the release (Table 4.1): over the post-place move that follows it,
+    the object just placed stays where it was put (read from the physics: the fingers did not drag it
+    up or over). At level ``all`` the place ends on release, sooner than the fixed opening time of
+    level ``place``; at level ``place`` it takes that whole time."""
+    actions, records = run.planning.plan.actions, run.result.records
+    limit = run.executor.config.release_seconds
+    for i, action in enumerate(actions):
+        if action.kind is not ActionKind.PLACE:
+            continue
+        seconds = records[i].end - records[i].start
+        if run.executor.controller.params.relax == "all":
+            assert seconds < limit / 2, f"{action}: took {seconds:.3f} s to let go"
+        else:
+            assert seconds == pytest.approx(limit, abs=0.006)
+        if i + 1 < len(actions) and actions[i + 1].kind is ActionKind.POST_PLACE_MOVE:
+            before, after = run.boundary_positions[i + 1], run.boundary_positions[i + 2]
+            moved = float(np.linalg.norm(after[action.object] - before[action.object]))
+            assert moved < 0.002, f"{actions[i + 1]}: the {action.object} moved {moved * 1000:.1f} mm as the arm left it"
+
+
 def test_no_collision_constraint_is_violated(run):
     worst = run.result.min_signed_distance
     assert {"table", "right_wall", "front_wall", "robot_axis"} <= set(worst)

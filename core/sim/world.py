@@ -522,6 +522,12 @@ class SimWorld:
         """Both fingers touch cuboid ``name`` (a two-finger grasp)."""
         return all(self.finger_contacts(name))
 
+    def released(self, name: str, opening: float) -> bool:
+        """The open fingers have let go of cuboid ``name``: neither touches it, it rests on the table and
+        both finger joints are within ``opening`` (rad) of fully open."""
+        open_ = float(np.max(np.abs(self.finger_angles - self.config.finger_open))) <= opening
+        return open_ and not any(self.finger_contacts(name)) and self.on_table(name)
+
     # ---- end-effector and drawing -----------------------------------------------------------------
     def ee_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Position and 3x3 rotation of the URDF ``j2s6s200_end_effector`` frame."""
