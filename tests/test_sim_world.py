@@ -112,6 +112,11 @@ def test_objects_rest_on_the_table_and_the_arm_holds_still(fresh, scene):
         assert fresh.object_rotation(name)[2, 2] > math.cos(math.radians(0.5))
     assert np.abs(fresh.q - q0).max() < 2e-3  # gravity compensated, servo holds
     assert fresh.time == pytest.approx(1.0)
+    # at rest the cuboids sleep (MuJoCo lists no contacts for them) and still count as on the table
+    assert all(fresh.on_table(n) for n in scene.object_names)
+    fresh.move_object("meat", before["meat"] + [0.0, 0.0, 0.1])  # held up in the air: awake, touching nothing
+    fresh.step(1)
+    assert not fresh.on_table("meat")
 
 
 def test_the_servos_track_commanded_joint_velocities(fresh):
@@ -176,6 +181,7 @@ def test_a_closed_gripper_holds_a_cuboid_through_a_whole_transfer(fresh, scene):
     fresh.set_gripper(True)
     fresh.hold(0.5)
     assert fresh.is_grasped("meat")
+    assert not fresh.released("meat", 2.0)  # the fingers touch it, whatever the opening
 
     def relative():
         hp, hR = fresh.hand_pose()
@@ -196,8 +202,10 @@ def test_a_closed_gripper_holds_a_cuboid_through_a_whole_transfer(fresh, scene):
     ):
         _servo_to(fresh, robot, waypoint, speed, log)
     assert max(drift) < 0.005  # no slip: under 5 mm over the whole carry
+    assert not fresh.released("meat", 0.1)
     fresh.set_gripper(False)
     fresh.hold(0.5)
+    assert fresh.released("meat", 0.1)  # open, no finger on it, resting on the table
     _servo_to(fresh, robot, dst + [0, 0, 0.2])
     p, _ = fresh.object_pose("meat")
     assert np.linalg.norm(p[:2] - dst[:2]) < 0.02

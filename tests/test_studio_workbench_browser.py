@@ -23,6 +23,10 @@ from test_studio_browser import _need_browser, browser  # noqa: F401 - the share
 
 pytestmark = pytest.mark.browser
 
+WAIT = 60_000
+"""How long (ms) to wait for the page to answer a click: the reach check and the editor's rebuild run
+on the server, which shares two cores with the rest of the suite (20 s ran out once under load)."""
+
 PRESET = '''
 [[tasks]]
 title = "Serve the cup"
@@ -80,14 +84,14 @@ def test_a_scene_built_from_blank_is_saved_reopened_and_its_preset_runs(browser,
         page = open_page(browser, url)
         page.get_by_role("tab", name="Scene").click()
         click(page, "New blank scene")
-        page.locator("[data-studio=reach]", has_text="No locations").wait_for(timeout=20_000)
+        page.locator("[data-studio=reach]", has_text="No locations").wait_for(timeout=WAIT)
         for n in (1, 2, 3):
             click(page, "Add location")
-            expect(field(page, "Location name")).to_have_value(f"loc{n}", timeout=20_000)
+            expect(field(page, "Location name")).to_have_value(f"loc{n}", timeout=WAIT)
         # the third location becomes the person's seat: label "pers"
         field(page, "Label").fill("pers")
         click(page, "Apply location")
-        page.locator("[data-studio=reach]", has_text="all 3 locations").wait_for(timeout=20_000)
+        page.locator("[data-studio=reach]", has_text="all 3 locations").wait_for(timeout=WAIT)
         # out of reach: the region is marked in the panel and in the 3D view, before any planning
         x, y = centre_inputs(page)
         x0, y0 = x.input_value(), y.input_value()
@@ -96,26 +100,26 @@ def test_a_scene_built_from_blank_is_saved_reopened_and_its_preset_runs(browser,
         time.sleep(1.0)
         before = red_pixels(page)
         click(page, "Apply location")
-        page.locator("[data-studio=reach] [data-out-of-reach=loc3]").wait_for(timeout=20_000)
+        page.locator("[data-studio=reach] [data-out-of-reach=loc3]").wait_for(timeout=WAIT)
         t0 = time.monotonic()  # the red plate over loc3 appears in the 3D view
         while red_pixels(page) <= before + 300:
-            assert time.monotonic() - t0 < 30, "no red out-of-reach plate in the 3D view"
+            assert time.monotonic() - t0 < WAIT / 1000, "no red out-of-reach plate in the 3D view"
             time.sleep(0.5)
         set_number(x, x0)
         set_number(y, y0)
         click(page, "Apply location")
-        page.locator("[data-studio=reach]", has_text="all 3 locations").wait_for(timeout=20_000)
+        page.locator("[data-studio=reach]", has_text="all 3 locations").wait_for(timeout=WAIT)
         for n in (1, 2):
             click(page, "Add object")
-            expect(field(page, "Object name")).to_have_value(f"object{n}", timeout=20_000)
+            expect(field(page, "Object name")).to_have_value(f"object{n}", timeout=WAIT)
         field(page, "Object name").fill("cup")
         field(page, "Colour").fill("red")  # refused: said next to the field, nothing applied
         click(page, "Apply object")
-        page.locator("[data-studio=edit-error][data-field='object.colour']").wait_for(timeout=20_000)
+        page.locator("[data-studio=edit-error][data-field='object.colour']").wait_for(timeout=WAIT)
         field(page, "Colour").fill("#cc3311")
         click(page, "Apply object")
-        page.locator("[data-studio=edit-error]").wait_for(state="detached", timeout=20_000)
-        expect(field(page, "Object")).to_have_value("cup", timeout=20_000)
+        page.locator("[data-studio=edit-error]").wait_for(state="detached", timeout=WAIT)
+        expect(field(page, "Object")).to_have_value("cup", timeout=WAIT)
         with page.expect_download() as info:
             click(page, "Save scene")
         saved = tmp_path / info.value.suggested_filename
@@ -129,17 +133,17 @@ def test_a_scene_built_from_blank_is_saved_reopened_and_its_preset_runs(browser,
 
     with studio_process("--speed", "8", "--scene", str(saved)) as (url, _):
         page = open_page(browser, url)
-        expect(page.locator("input[role=combobox]:visible").first).to_have_value("Serve the cup", timeout=20_000)
-        page.get_by_text("Bring the cup to the person.").wait_for(timeout=20_000)
+        expect(page.locator("input[role=combobox]:visible").first).to_have_value("Serve the cup", timeout=WAIT)
+        page.get_by_text("Bring the cup to the person.").wait_for(timeout=WAIT)
         # a proposition button inserts at the cursor; editing by hand makes the choice Custom
         box = page.locator("textarea").first
         box.fill("F ")
         page.locator("[data-studio=propositions] button[data-prop='cup.pers']").click()
-        expect(box).to_have_value("F cup.pers", timeout=20_000)
-        expect(page.locator("input[role=combobox]:visible").first).to_have_value("Custom", timeout=20_000)
+        expect(box).to_have_value("F cup.pers", timeout=WAIT)
+        expect(page.locator("input[role=combobox]:visible").first).to_have_value("Custom", timeout=WAIT)
         assert page.get_by_text("Bring the cup to the person.").count() == 0
         choose_task(page, "Serve the cup")
-        expect(box).to_have_value("F(cup.pers)", timeout=20_000)
+        expect(box).to_have_value("F(cup.pers)", timeout=WAIT)
         click(page, "Plan")
         page.locator("[data-studio=plan]", has_text="move the cup from").wait_for(timeout=30_000)
         page.get_by_role("tab", name="Run").click()
@@ -187,7 +191,7 @@ def test_the_automaton_of_task_4_enlarged_and_explored(browser, assistive_url, t
     assert aut.num_states() == 28 and aut.num_edges() == 218
     page.locator("[data-studio=automaton] [data-trx=enlarge]").click()
     full = page.locator("[data-studio=automaton-full]")
-    full.wait_for(timeout=20_000)
+    full.wait_for(timeout=WAIT)
     assert full.locator("g.state").count() == 28
     box = full.bounding_box()
     assert box["width"] >= 1500 and box["height"] >= 850  # the whole 1600x900 page

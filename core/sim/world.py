@@ -283,6 +283,10 @@ class BodyPose:
     quaternion: np.ndarray
 
 
+SLEEP_CONTACT = 1e-3
+"""How near (m) the table top the lowest corner of a sleeping cuboid must be to count as touching it."""
+
+
 @dataclass
 class _Ids:
     arm_qpos: np.ndarray
@@ -515,8 +519,15 @@ class SimWorld:
         return tuple(any(p in partners for p in pads) for pads in self._ids.finger_geoms)
 
     def on_table(self, name: str) -> bool:
-        """Whether cuboid ``name`` touches the table top."""
-        return bool(np.any(self._partners(self._ids.object_geom[self._check_object(name)]) == self._ids.table_geom))
+        """Whether cuboid ``name`` touches the table top. MuJoCo skips a sleeping body's collisions, so
+        a cuboid asleep (at rest, see ``SimConfig.sleep``) lists no contact: it counts as on the table
+        when its lowest corner is within ``SLEEP_CONTACT`` of the table top."""
+        geom = self._ids.object_geom[self._check_object(name)]
+        if not self.data.body_awake[self._ids.object_body[name]]:
+            half = self.model.geom_size[geom]
+            lowest = self.data.geom_xpos[geom][2] - float(np.abs(self.data.geom_xmat[geom].reshape(3, 3)[2]) @ half)
+            return bool(abs(lowest - self.scene.table_top) <= SLEEP_CONTACT)
+        return bool(np.any(self._partners(geom) == self._ids.table_geom))
 
     def is_grasped(self, name: str) -> bool:
         """Both fingers touch cuboid ``name`` (a two-finger grasp)."""
