@@ -395,7 +395,7 @@ class ApproachCone(TwistRows):
     ``values`` holds phi_safe - phi (rad). ``safe`` (rad, ours) enforces the cone ``safe`` narrower than
     phi_safe, as d_pi,safe does for planes (eq. 4.8): the servoed arm lags the commanded velocity by a
     few periods, and an axis that rides the boundary at speed overshoots the enforced angle by about
-    1-2 mrad; ``values`` stay measured against phi_safe itself.
+    1-3 mrad; ``values`` stay measured against phi_safe itself.
     """
 
     n_rows = 1

@@ -34,8 +34,9 @@ class ConstraintParams:
     cone_eta: float = 50.0
     cone_angle: float = 0.1
     # enforced this much (rad) inside cone_angle (ours, like d_pi,safe of eq. 4.8): riding the boundary at
-    # speed, the servoed arm overshot the enforced angle by up to 2.4 mrad (tidy scene, campaigns)
-    cone_safe: float = 0.002
+    # speed, the servoed arm overshot the enforced angle by up to 2.4 mrad (tidy scene, campaigns), and an
+    # exact pre-move tilting fast towards it right after a crossing post-place move by 3.0 mrad (2 mrad then)
+    cone_safe: float = 0.003
     # circular target region point-cone W(l_cone^point) (eq. 4.23); r = r_d comes from the scene
     point_cone_eta: float = 50.0
     # every point-cone (regions of interest, free space) is enforced this much (m) inside its trunk (ours, like
