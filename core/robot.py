@@ -35,7 +35,7 @@ URDF_RELATIVE = "kinova_description/robots/kinova.urdf"
 APPROACH_AXIS = 0
 """Column of the end-effector rotation that is the approach direction (the frame's x axis)."""
 DOWN = np.array([0.0, 0.0, -1.0])
-_frame_jacobian, _frame_placement, _WORLD_ALIGNED = pin.computeFrameJacobian, pin.updateFramePlacement, pin.LOCAL_WORLD_ALIGNED
+_frame_jacobian, _WORLD_ALIGNED = pin.computeFrameJacobian, pin.LOCAL_WORLD_ALIGNED
 """Looked up once: :meth:`Jaco.forward` runs every control period."""
 
 
@@ -176,6 +176,10 @@ class Jaco:
         self._jaco_layout = plan == [(math.cos, 0), (math.sin, 0), (float, 1), (float, 2), (math.cos, 3), (math.sin, 3),
                                      (float, 4), (math.cos, 5), (math.sin, 5)]  # the j2s6s200's, as configuration() spells it out
         self._kinematics = (model, self.data, self.ee_id)
+        # the end-effector placement in Pinocchio's data, which computeFrameJacobian updates: its translation
+        # and rotation as numpy views made once (each keeps the data alive), read by every forward
+        placement = self.data.oMf[self.ee_id]
+        self._placement = (placement.translation, placement.rotation)
         self._write_q9 = writer(self._q9)
         self._link_ids = {
             f.name: i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY
@@ -217,10 +221,10 @@ class Jaco:
     def forward(self, q: np.ndarray) -> EndEffector:
         """End-effector pose and world-frame Jacobian [J_p; J_w] at joint angles ``q``."""
         model, data, frame = self._kinematics
-        q9 = self.configuration(q)
-        J = _frame_jacobian(model, data, q9, frame, _WORLD_ALIGNED)
-        M = _frame_placement(model, data, frame)
-        p, R = M.translation, M.rotation
+        # one pass along the chain: the Jacobian, and the frame's placement data.oMf[frame] on the way
+        # (Pinocchio's computeFrameJacobian sets it as updateFramePlacement would, to the bit)
+        J = _frame_jacobian(model, data, self.configuration(q), frame, _WORLD_ALIGNED)
+        p, R = self._placement
         return EndEffector(p, R, J, p.tolist(), R.tolist())
 
     def link_placements(self, q: np.ndarray) -> dict[str, np.ndarray]:

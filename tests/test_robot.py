@@ -57,6 +57,22 @@ def test_jacobian_matches_finite_differences(robot):
             assert np.allclose(w, J[3:, i], atol=1e-6)
 
 
+def test_forward_reads_the_placement_the_jacobian_pass_left(robot):
+    """forward takes the end-effector pose from the placement computeFrameJacobian leaves in the data:
+    to the bit what updateFramePlacement computes; its arrays are the data's, overwritten by the next call."""
+    fresh = robot.model.createData()
+    for _ in range(20):
+        q = robot.random_configuration(RNG)
+        ee = robot.forward(q)
+        pin.forwardKinematics(robot.model, fresh, robot.configuration(q))
+        M = pin.updateFramePlacement(robot.model, fresh, robot.ee_id)
+        assert np.array_equal(ee.position, M.translation) and np.array_equal(ee.rotation, M.rotation)
+        assert ee.xyz == M.translation.tolist() and ee.frame == M.rotation.tolist()
+    before = ee.position.copy()
+    after = robot.forward(robot.random_configuration(RNG))
+    assert after.position is ee.position and not np.array_equal(ee.position, before)
+
+
 def test_base_placement_is_folded_into_the_world_frame():
     at_origin, placed = Jaco(), Jaco(base=(0.3, 0.2, 0.1), yaw=0.7)
     c, s = np.cos(0.7), np.sin(0.7)
