@@ -43,7 +43,9 @@ class Constraint(Protocol):
     def rows(self, ee: EndEffector, G: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
         """Write this constraint's ``n_rows`` rows over the end-effector twist into the views ``G``
         (n_rows x 6, W = G J), ``lower``, ``upper``. Every entry of ``G`` it ever makes nonzero it writes on
-        every call; the others it leaves alone or writes 0.0 (zero when ``G`` came zeroed)."""
+        every call; the others it leaves alone or writes 0.0 (zero when ``G`` came zeroed). ``lower`` it
+        writes only when :attr:`bounded_below` (equalities); an inequality's is -INF, written by the
+        caller once for all the calls that hand the same view (:meth:`TwistRows.write` every call)."""
 
     def write(self, ee: EndEffector, A: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
         """Write this constraint's ``n_rows`` rows into the views ``A`` (n_rows x 6), ``lower``, ``upper``."""
@@ -53,13 +55,15 @@ class TwistRows:
     """:meth:`write` from :meth:`rows`: the rows over the twist times the end-effector Jacobian."""
 
     _twist = None
-    bounded_below = False  # inequalities W qdot <= w: lower = -INF
+    bounded_below = False  # inequalities W qdot <= w: lower = -INF (not written by rows())
     _rows_buffer = _rows_write = None
 
     def write(self, ee: EndEffector, A: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
         """This constraint's ``n_rows`` rows of W (= G J) into ``A`` (n_rows x 6), ``lower``, ``upper``."""
         if self._twist is None:
             self._twist = np.zeros((self.n_rows, 6))
+        if not self.bounded_below:
+            lower.fill(-INF)  # rows() leaves an inequality's lower bound to its caller
         self.rows(ee, self._twist, lower, upper)
         self._twist.dot(ee.jacobian, out=A)
 
@@ -128,7 +132,6 @@ class PlaneKeepOut(TwistRows):
             G[:, :3] = self._minus_normals
             self._written = G
         np.multiply(self.values, self._eta, out=upper)
-        lower.fill(-INF)
 
 
 # ---- cylinders ----------------------------------------------------------------------------------
@@ -201,7 +204,6 @@ class ObjectCylinders(TwistRows):
     def rows(self, ee, G, lower, upper):
         write = self._rows_write if G is self._rows_buffer else self._rows_writer(G, 3)
         write(*self._gradients(ee.xyz, upper))  # the rows' linear parts; no angular part
-        lower.fill(-INF)
 
     def _gradients(self, point, upper, lever=None) -> list[float]:
         """Each row's gradient g over the guarded point ``point`` (three floats), the rows one after the
@@ -291,7 +293,6 @@ class HeldObjectGuard(ObjectCylinders):
         # over the twist, g^T J_c = g^T J_p - g^T [R o]x J_w = [g; (R o) x g]^T [J_p; J_w]
         write = self._rows_write if G is self._rows_buffer else self._rows_writer(G)
         write(*self._gradients((px + vx, py + vy, pz + vz), upper, (vx, vy, vz)))
-        lower.fill(-INF)
 
     def fit_start(self, ee, clearance: float = 2e-3) -> list[str]:
         """Shrink the guards the start lies in (or within ``clearance`` of) to ``clearance`` outside
@@ -336,7 +337,6 @@ class RobotAxisCylinder(TwistRows):
         self.values[0] = math.sqrt(D) - self.radius
         G[0, 0], G[0, 1] = -2.0 * rx, -2.0 * ry  # -J_{p,l_z} = -2 r^T J_p
         upper[0] = self.eta * (D - self.radius**2)
-        lower[0] = -INF
 
 
 # ---- lines --------------------------------------------------------------------------------------
@@ -425,7 +425,6 @@ class ApproachCone(TwistRows):
         G[0, 4] = -2.0 * (az * tx - ax * tz)
         G[0, 5] = -2.0 * (ax * ty - ay * tx)
         upper[0] = self.eta * (self.d_safe - (2.0 - 2.0 * c))
-        lower[0] = -INF
 
 
 # ---- regions of interest ------------------------------------------------------------------------
@@ -488,7 +487,6 @@ class PointCone(TwistRows):
         write = self._rows_write if G is self._rows_buffer else self._rows_writer(G, 3)
         write(2.0 * ux - k * nx, 2.0 * uy - k * ny, 2.0 * uz - k * nz)
         upper[0] = self.eta * (R1 * R1 - D2)  # eta_l D~_l (eqs. 4.17, 4.23)
-        lower[0] = -INF
 
 
 def pyramid_planes(trunk: PyramidTrunk, eta: float, safe: float) -> PlaneKeepOut:

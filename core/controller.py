@@ -163,6 +163,9 @@ class MotionController:
         # the rows over the end-effector twist, turned into joint space in one product per step (W = G J)
         self._twist = np.zeros((n_rows, 6))
         self._views = [(c, self._twist[s], qp.lower[s], qp.upper[s]) for c, s in self._slices]
+        for c, _, lower, _ in self._views:
+            if not getattr(c, "bounded_below", True):
+                lower.fill(-INF)  # an inequality's lower bound, once per action (Constraint.rows leaves it to us)
         self._stability = self.params.stability(self.objective.kind)
         self._labels = [label for c in self.constraints for label in c.labels]
         # the constraints update their values in place: make them views of one array, read in one call per step

@@ -148,3 +148,55 @@ def test_a_writer_puts_the_floats_where_numpy_would():
     box = np.zeros(6)
     writer(box)(*range(6))
     assert box.tolist() == [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]
+
+
+@pytest.mark.parametrize("kind", ["move", "relaxed_hold"])
+def test_a_control_step_hands_the_qp_each_constraints_own_rows(kind):
+    """The controller stacks every constraint's rows over the twist and turns them into joint space in
+    one product; an inequality's lower bound it writes once per action (Constraint.rows leaves it). Each
+    block of W, lower and upper after a step is what the constraint's own write() gives at that pose."""
+    from core.actions import WorldState
+    from core.controller import MotionController
+    from core.params import ControllerParams
+    from core.scene import load_scene
+    from core.steps import ActionKind, ExecutedAction
+
+    scene = load_scene("assistive")
+    world = WorldState.initial(scene)
+    ctrl = MotionController(scene, params=ControllerParams(relax="place"))
+    q = np.array(scene.robot.home, dtype=float)
+    if kind == "move":  # down the centre line from above the object: its two equality rows
+        location = scene.initial_placement["meat"]
+        ctrl.begin(ExecutedAction(ActionKind.PRE_MOVE, "meat", location), q, world)
+        for _ in range(2000):
+            res = ctrl.step(q, world)
+            q = q + res.qdot * ctrl.params.period
+            if res.done:
+                break
+        assert res.status == "converged"
+        action = ExecutedAction(ActionKind.MOVE, "meat", location)
+    else:  # from the intermediate point, as python -m core.bench constraints times it
+        from core.bench.constraints import _start_at_inter
+
+        q = _start_at_inter(scene, ctrl.robot)
+        world.held = "meat"
+        action = ExecutedAction(ActionKind.RELAXED_HOLD, "meat", "heat")
+    ctrl.begin(action, q, world)
+    assert any(c.bounded_below for c in ctrl.constraints) == (kind == "move")
+    checked = 0
+    for _ in range(40):
+        res = ctrl.step(q, world)
+        assert res.status in ("running", "converged")
+        ee = ctrl.robot.forward(q)
+        qp = ctrl._qp
+        q = q + res.qdot * ctrl.params.period
+        if np.allclose(np.linalg.norm(qp.W, axis=1), 1.0, atol=1e-12):  # a retry with a wider box
+            continue  # (ControlQP.resolve) divided the rows by their norms in place
+        checked += 1
+        for c, rows in ctrl._slices:
+            A, lo, hi = np.full((c.n_rows, 6), 7.0), np.full(c.n_rows, 7.0), np.full(c.n_rows, 7.0)
+            c.write(ee, A, lo, hi)
+            assert np.array_equal(c._twist, ctrl._twist[rows]) and np.array_equal(hi, qp.upper[rows]), c.name
+            assert np.allclose(A, qp.W[rows], rtol=1e-12, atol=1e-15), c.name  # one product of all rows, not of each
+            assert np.array_equal(lo, qp.lower[rows]) and (c.bounded_below or np.all(lo == -INF)), c.name
+    assert checked >= 20
