@@ -113,7 +113,7 @@ class ControlQP:
         self._finite_hi = np.zeros(n_rows, dtype=bool)
         # OSQP's copy of the unit rows: the W part of its CSC values (the columns of [I; W] one after the other)
         self._Ax_columns[:, :n] = np.eye(n)
-        self._unit_W = self._Ax_columns[:, n:].T
+        self._unit_columns = self._Ax_columns[:, n:]  # the unit rows' transpose: OSQP's W columns, each contiguous
         self._H_flat = self.H.reshape(-1)
         # finding the redundant rows (:meth:`_osqp_data`): both extremes of every row over the box from one
         # product [lo; hi] [P; N]^T with P = max(W, 0), N = min(W, 0); 1-D and contiguous operands where it
@@ -136,7 +136,7 @@ class ControlQP:
         self._row_signed_big = np.full((2, n_rows), BIG)
         self._row_signed_big[0] = -BIG
         self._unit = True  # whether W, lower and upper hold the unit rows (:meth:`_unit_rows`)
-        self._pass = (self.W, self._norms, self._squares, self._ones, self._norms_col, self._unit_W, self._zeros,
+        self._pass = (self.W, self._norms, self._squares, self._ones, self.W.T, self._unit_columns, self._zeros,
                       self._positive, self._negative, self._box_lu, self._parts_t, self._part_reach, *self._part_views,
                       self._largest, self.upper, self._redundant_hi, self._osqp_u_rows, self._row_big)
         self.box_ready = False
@@ -161,7 +161,7 @@ class ControlQP:
         norms = self._norms
         np.multiply(self.W, self.W, out=self._squares)
         self._squares.dot(self._ones, out=norms)  # squared row norms
-        if min(norms.tolist()) < ZERO_ROW:
+        if norms.item(norms.argmin()) < ZERO_ROW:
             zero = norms < ZERO_ROW
             self.relaxed_rows = int(np.count_nonzero(zero & ((self.lower > 0) | (self.upper < 0))))
             self.lower[zero] = np.minimum(self.lower[zero], 0.0)
@@ -251,17 +251,17 @@ class ControlQP:
         if not self.m:
             return
         # the arrays of this pass, looked up once (a few dozen attribute reads cost as much as two numpy calls)
-        (W, norms, squares, ones, norms_col, unit_W, zeros, positive, negative, box_lu, parts_t, part_reach,
+        (W, norms, squares, ones, W_t, unit_columns, zeros, positive, negative, box_lu, parts_t, part_reach,
          p_lo, n_hi, p_hi, n_lo, largest, upper, redundant_hi, osqp_u_rows, row_big) = self._pass
         np.multiply(W, W, out=squares)  # the row norms, as _row_norms (inline: every control period)
         squares.dot(ones, out=norms)
-        if min(norms.tolist()) < ZERO_ROW:
+        if norms.item(norms.argmin()) < ZERO_ROW:  # the least squared norm (argmin: a third of min()'s cost)
             self._row_norms()
         else:
             self.relaxed_rows = 0
             np.sqrt(norms, out=norms)
         self._unit = False
-        np.divide(W, norms_col, out=unit_W)  # unit rows, in CSC order
+        np.divide(W_t, norms, out=unit_columns)  # unit rows, in CSC order (written along OSQP's columns)
         np.maximum(W, zeros, out=positive)
         np.minimum(W, zeros, out=negative)
         box_lu.dot(parts_t, out=part_reach)
