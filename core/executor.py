@@ -79,8 +79,8 @@ class ExecutionConfig:
     :attr:`core.actions.ActionSpec.ends_on_release`)."""
     release_opening: float = 0.1
     """How close (rad) to fully open both finger joints must be for a place that ends on release
-    (the pads let go of the cuboid at once; from holding it, 0.6 rad closed, they reach 0.1 within
-    about 50 ms)."""
+    (the pads let go of the cuboid within about 20 ms; from holding it, 0.6 rad closed, they reach
+    0.1 within about 50 ms)."""
     slip_tolerance: float = 0.02
     """Drift (m) of the held object relative to the hand that counts as slipping from the grasp."""
     contact_grace: float = 0.1
