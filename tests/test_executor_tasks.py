@@ -48,9 +48,15 @@ class Run:
         self.observed = [self._placement()]
         self.boundary_positions = [{n: p.copy() for n, (p, _) in world.object_poses().items()}]
         self.regions_of_interest = {}  # action index -> the region of interest its controller set up
+        self.let_go = {}  # place index -> control periods it ran after the object was free (MuJoCo's fingers and contacts)
+        opening = self.executor.config.release_opening
         while True:
             index = self.executor.index
             report = self.executor.step()
+            action = self.planning.plan.actions[index]
+            if action.kind is ActionKind.PLACE:
+                free = np.abs(world.finger_angles - world.config.finger_open).max() <= opening and not any(world.finger_contacts(action.object))
+                self.let_go[index] = self.let_go.get(index, 0) + int(free)
             if ctrl.region_of_interest is not None and ctrl.action is self.planning.plan.actions[index]:
                 self.regions_of_interest[index] = ctrl.region_of_interest
             if report.status in ("action_done", "done", "failed"):
@@ -116,18 +122,16 @@ cone limit and slides down the cone trunk's side); checked separately below."""
 def test_the_place_lets_go_before_the_arm_leaves(run):
     """What a place must achieve is the release (Table 4.1): over the post-place move that follows it,
     the object just placed stays where it was put (read from the physics: the fingers did not drag it
-    up or over). At level ``all`` the place ends on release, sooner than the fixed opening time of
-    level ``place``; at level ``place`` it takes that whole time."""
-    actions, records = run.planning.plan.actions, run.result.records
-    limit = run.executor.config.release_seconds
+    up or over). At level ``all`` the place ends on release: in the first control period in which the
+    fingers are open and touch it no more; at level ``place`` it goes on opening for its fixed time."""
+    actions = run.planning.plan.actions
     for i, action in enumerate(actions):
         if action.kind is not ActionKind.PLACE:
             continue
-        seconds = records[i].end - records[i].start
         if run.executor.controller.params.relax == "all":
-            assert seconds < limit / 2, f"{action}: took {seconds:.3f} s to let go"
+            assert run.let_go[i] == 1, f"{action}: {run.let_go[i]} control periods with the object free (1: it ended on release)"
         else:
-            assert seconds == pytest.approx(limit, abs=0.006)
+            assert run.let_go[i] > 1, f"{action}: ended as soon as the object was free (level place opens for its fixed time)"
         if i + 1 < len(actions) and actions[i + 1].kind is ActionKind.POST_PLACE_MOVE:
             before, after = run.boundary_positions[i + 1], run.boundary_positions[i + 2]
             moved = float(np.linalg.norm(after[action.object] - before[action.object]))

@@ -40,14 +40,14 @@ def studio(server):
 
 def wait_for(pred, timeout=30.0, what="condition", studio=None):
     """Poll ``pred``; with ``studio``, handle its run reports as the stream loop would."""
-    t0 = time.monotonic()
+    deadline = time.monotonic() + timeout  # a wait, not a speed check
     while True:
         if studio is not None:
             studio.pump()
         if pred():
             return
-        if time.monotonic() - t0 > timeout:
-            raise AssertionError(f"timed out waiting for {what}")
+        if time.monotonic() > deadline:
+            pytest.fail(f"timed out waiting for {what}")
         time.sleep(0.02)
 
 
@@ -239,13 +239,15 @@ def test_server_starts_warns_off_loopback_and_stops_on_ctrl_c():
     proc = subprocess.Popen([sys.executable, "-m", "studio", "--host", "0.0.0.0", "--port", str(port)], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        t0 = time.monotonic()
+        deadline = time.monotonic() + 60  # a wait for the server, not a speed check
         while True:
             try:
                 assert urllib.request.urlopen(f"http://127.0.0.1:{port}", timeout=1).status == 200
                 break
             except OSError:
-                assert proc.poll() is None and time.monotonic() - t0 < 60, "the studio did not start"
+                assert proc.poll() is None, "the studio exited before it answered"
+                if time.monotonic() > deadline:
+                    pytest.fail("the studio did not answer within 60 s")
                 time.sleep(0.2)
         proc.send_signal(signal.SIGINT)
         out, _ = proc.communicate(timeout=20)

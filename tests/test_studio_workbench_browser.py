@@ -101,9 +101,10 @@ def test_a_scene_built_from_blank_is_saved_reopened_and_its_preset_runs(browser,
         before = red_pixels(page)
         click(page, "Apply location")
         page.locator("[data-studio=reach] [data-out-of-reach=loc3]").wait_for(timeout=WAIT)
-        t0 = time.monotonic()  # the red plate over loc3 appears in the 3D view
+        deadline = time.monotonic() + WAIT / 1000  # the red plate over loc3 appears in the 3D view
         while red_pixels(page) <= before + 300:
-            assert time.monotonic() - t0 < WAIT / 1000, "no red out-of-reach plate in the 3D view"
+            if time.monotonic() > deadline:
+                pytest.fail("no red out-of-reach plate in the 3D view")
             time.sleep(0.5)
         set_number(x, x0)
         set_number(y, y0)
