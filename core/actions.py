@@ -102,7 +102,6 @@ RELAX_LEVELS = ("place", "all")
 PLANE_TARGET = "target"  # grasp_height above the region centre (the held object touches the table)
 PLANE_LIFT = "lift"  # through the exact step's pose target, horizontal
 PLANE_CLEAR = "clear"  # clear_margin above the object cylinders' cut plane, at most PLANE_LIFT's height
-PLANE_SAFE = "safe"  # the height of the intermediate location inter
 PLANE_CARRY = "carry"  # carry_height into a whole empty target, the height of inter into a region that holds objects
 # regions of interest of relaxed steps
 REGION_TARGET = "target"  # the relaxed target square (pyramid trunk) or disk (cone trunk) of §6.3.1
@@ -356,9 +355,9 @@ def relaxed_plane(relaxation: Relaxation, action, world: WorldState, scene, ee: 
     ``target``: :func:`target_plane`; ``lift``: through the exact step's pose target (eq. 4.24 with
     the height of Table 4.1's pose); ``clear``: ``clear_margin`` above the cut plane of the object
     cylinders (eq. 4.10: ``object_cut_height`` above the base of the object the step leaves, which
-    lies ``approach_height + l`` below the exact pose), at most the exact pose's height; ``safe``: at
-    the height of the intermediate location; ``carry``: :func:`carry_height` if ``low`` (the relaxed
-    hold after it lands in a whole target), else the height of the intermediate location.
+    lies ``approach_height + l`` below the exact pose), at most the exact pose's height; ``carry``:
+    :func:`carry_height` if ``low`` (the relaxed hold after it lands in a whole target), else the
+    height of the intermediate location.
     """
     rule = relaxation.plane
     if rule == PLANE_TARGET:
@@ -369,7 +368,7 @@ def relaxed_plane(relaxation: Relaxation, action, world: WorldState, scene, ee: 
             cp = constraint_params or ConstraintParams()
             base = height - scene.robot.approach_height - world.object_size
             height = min(height, base + cp.object_cut_height + cp.clear_margin)
-    elif rule == PLANE_SAFE or (rule == PLANE_CARRY and not low):
+    elif rule == PLANE_CARRY and not low:
         height = float(np.asarray(world.regions.get("inter", scene.robot.inter), dtype=float)[2])
     elif rule == PLANE_CARRY:
         height = carry_height(world, scene, constraint_params)

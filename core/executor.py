@@ -252,6 +252,7 @@ class Executor:
         self.last: StepResult | None = None
         self._started = False
         self._phase_end = 0.0
+        self._ends_on_release = False  # the place under way ends on release (set as it begins)
         self._grip_rel: np.ndarray | None = None
         self._lost_since: float | None = None
         self._touch_since: float | None = None
@@ -396,6 +397,7 @@ class Executor:
         if action.kind is ActionKind.PLACE:
             self.world.set_gripper(False)
             self._phase_end = self.world.time + self.config.release_seconds
+            self._ends_on_release = TABLE_4_1[action.kind].at(self.controller.params.relax).ends_on_release
             return None
         then, later = (list(self.actions[self.index + 1 : self.index + 3]) + [None, None])[:2]
         try:
@@ -409,8 +411,8 @@ class Executor:
 
     def _released(self, action: ExecutedAction) -> bool:
         """Whether a place that ends on release (Table 4.1's relaxed column) has let go of its object."""
-        spec = TABLE_4_1[action.kind].at(self.controller.params.relax)
-        return spec.ends_on_release and self.world.released(action.object, self.config.release_opening)
+        return (action.kind is ActionKind.PLACE and self._ends_on_release
+                and self.world.released(action.object, self.config.release_opening))
 
     def _gripper_step(self, action: ExecutedAction) -> StepReport:
         self.last = None
