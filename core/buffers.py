@@ -21,7 +21,7 @@ def writer(a: np.ndarray, columns: int | None = None) -> Callable[..., None]:
 
     ``a`` is an array or a view of one. With ``columns`` (a 2-D ``a``), ``values`` are the first
     ``columns`` entries of each row and the rest of every row is written 0.0 (rows whose other
-    entries are zero, as some constraint rows of :mod:`core.constraints` are). Through
+    entries are zero, as some constraint rows of :mod:`core.control.constraints` are). Through
     ``a``'s memory when ``a`` is a C-contiguous writable float64 array, else through numpy.
     """
     rows, width = (1, a.size) if columns is None else (a.shape[0], a.shape[1])

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from core.ltl import TaskError
+from core.planning.ltl import TaskError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_TIMEOUT = 0, 1, 2, 3
 """0 success; 1 no plan / execution failed; 2 invalid input (message on stderr); 3 planning timeout."""

@@ -18,9 +18,10 @@ from core.cli import (
     Parser,
     report_task_error,
 )
-from core.ltl import TaskError
-from core.planner import plan_task
-from core.scene import SceneError, load_scene
+from core.planning import load_scene
+from core.planning.ltl import TaskError
+from core.planning.planner import plan_task
+from core.scene import SceneError
 
 EXIT_PLAN, EXIT_NO_PLAN = EXIT_OK, EXIT_FAILED
 

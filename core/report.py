@@ -32,7 +32,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from core.cli import EXIT_BAD_INPUT, EXIT_OK, Parser
-from core.trace import Trace, TraceError  # noqa: E402
+from core.execution.trace import Trace, TraceError  # noqa: E402
 
 PLANE_NAMES = {"table": "table top", "right_wall": "r. wall", "front_wall": "f. wall"}
 

@@ -3,8 +3,8 @@
     python -m core.run --scene assistive [--regions square|circle] [--relax place|all] [--json] [--trace FILE]
                        [--disturb T:OBJECT:WHERE ...] FORMULA
 
-Plans with :func:`core.planner.plan_task`, then runs the plan's actions in closed loop with the task
-loop (:class:`core.taskloop.TaskLoop`: observe, compare, replan). ``--disturb T:OBJECT:WHERE``
+Plans with :func:`core.planning.planner.plan_task`, then runs the plan's actions in closed loop with the task
+loop (:class:`core.execution.taskloop.TaskLoop`: observe, compare, replan). ``--disturb T:OBJECT:WHERE``
 (repeatable) is a person who, at simulated time T seconds, puts OBJECT down upright at WHERE (a
 location's centre, or a point ``X,Y`` of the table), taking it out of the gripper if it is held.
 ``--json`` prints one object::
@@ -40,16 +40,17 @@ from core.cli import (
     Parser,
     report_task_error,
 )
-from core.actions import RELAX_LEVELS
-from core.controller import MotionController
-from core.executor import ExecutionConfig
-from core.ltl import TaskError
-from core.params import ControllerParams
-from core.planner import plan_task
-from core.scene import REGION_SHAPES, SceneError, load_scene
-from core.solver_output import without_solver_chatter
-from core.taskloop import Disturbance, DisturbanceError, TaskLoop
-from core.trace import FORMATS, TraceError, unit_of
+from core.control.actions import RELAX_LEVELS
+from core.control.controller import MotionController
+from core.control.params import ControllerParams
+from core.control.solver_output import without_solver_chatter
+from core.execution.executor import ExecutionConfig
+from core.execution.taskloop import Disturbance, DisturbanceError, TaskLoop
+from core.execution.trace import FORMATS, TraceError, unit_of
+from core.planning import load_scene
+from core.planning.ltl import TaskError
+from core.planning.planner import plan_task
+from core.scene import REGION_SHAPES, SceneError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -84,7 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
 def quiet_stdout():
     """Send anything libraries print while planning and executing to stderr, both Python-level and
     C-level (file descriptor 1), so that ``--json`` output stays parseable; OSQP's "Polishing not
-    needed" lines are dropped (:mod:`core.solver_output`)."""
+    needed" lines are dropped (:mod:`core.control.solver_output`)."""
     sys.stdout.flush()
     try:
         fd = sys.stdout.fileno()

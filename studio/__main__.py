@@ -15,7 +15,7 @@ import sys
 import threading
 import time
 
-from core.solver_output import without_solver_chatter
+from core.control.solver_output import without_solver_chatter
 from studio.panels import SPEEDS
 
 log = logging.getLogger("studio")
@@ -47,7 +47,8 @@ def main(argv: list[str] | None = None) -> int:
         stop.set()
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s: %(message)s")
-    from core.scene import SceneError, load_scene
+    from core.planning import load_scene
+    from core.scene import SceneError
 
     try:
         scene = load_scene(args.scene, regions=args.regions)
@@ -86,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
              port, scene.name, scene.region_shape)
 
     try:
-        with without_solver_chatter():  # OSQP's "Polishing not needed" lines (core.solver_output)
+        with without_solver_chatter():  # OSQP's "Polishing not needed" lines (core.control.solver_output)
             studio.serve(stop)
     finally:
         studio.close()

@@ -13,38 +13,48 @@ from __future__ import annotations
 
 import copy
 import functools
-from collections import deque
-import os
 import logging
+import os
 import threading
 import time
+from collections import deque
 from typing import Callable
 
 import numpy as np
 import viser
 
-from core.ltl import Automaton
-from core.robot import Jaco
-from core.abstraction import LOOSE
+from core.planning.abstraction import LOOSE
+from core.planning.ltl import Automaton
+from core.robots import Jaco
 from core.scene import REGION_SHAPES, Scene
 from studio import downloads, fragments
 from studio.automaton_explorer import explorer_html
 from studio.automaton_view import automaton_svg, graph_from_automaton
-from studio.execution import LiveRun, Snapshot, StepReport
-from studio.panels import CUSTOM_HINT, SPEEDS, build_panels
-from studio.plots import LivePlots
-from studio.planning import PlanningJob, PlanningOutcome
-from studio.robot_view import RobotView
-from studio.run_state import Event, Phase, Refused, RunStateMachine
-from studio.scene_view import (FAST_MATERIAL, REGION_HANDLE_OFFSET, RICH_MATERIAL, add_gizmos, add_region,
-                               add_static_scene, configure_lighting, region_label, region_top, remove_scene,
-                               set_detailed_look)
 from studio.editor import SceneDraft
 from studio.editor_panel import build_editor
-from studio.reach_view import ReachView
-from studio.scene_edits import SceneEdits, meaning_of_robot
-from studio.sim_runner import ExecutionUnavailable, make_runner
+from studio.execution import LiveRun, Snapshot, StepReport
+from studio.panels import CUSTOM_HINT, SPEEDS, build_panels
 from studio.placement import dfa_state_after, placement_of
+from studio.planning import PlanningJob, PlanningOutcome
+from studio.plots import LivePlots
+from studio.reach_view import ReachView
+from studio.robot_view import RobotView
+from studio.run_state import Event, Phase, Refused, RunStateMachine
+from studio.scene_edits import SceneEdits, meaning_of_robot
+from studio.scene_view import (
+    FAST_MATERIAL,
+    REGION_HANDLE_OFFSET,
+    RICH_MATERIAL,
+    add_gizmos,
+    add_region,
+    add_static_scene,
+    configure_lighting,
+    region_label,
+    region_top,
+    remove_scene,
+    set_detailed_look,
+)
+from studio.sim_runner import ExecutionUnavailable, make_runner
 from studio.stage import Stage
 from studio.tasks import CUSTOM, preset_by_title, preset_titles
 

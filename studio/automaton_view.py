@@ -62,7 +62,7 @@ class AutomatonGraph:
 
 
 def graph_from_automaton(automaton) -> AutomatonGraph:
-    """An :class:`AutomatonGraph` from a ``core.ltl.Automaton`` (pruned or not, §7.2)."""
+    """An :class:`AutomatonGraph` from a ``core.planning.ltl.Automaton`` (pruned or not, §7.2)."""
     edges = tuple((int(e.src), int(e.dst), str(e.label)) for e in automaton.edges)
     return AutomatonGraph(
         tuple(int(s) for s in automaton.states), int(automaton.initial), frozenset(int(s) for s in automaton.goal), edges

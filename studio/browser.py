@@ -53,7 +53,7 @@ def studio_process(*args: str, port: int | None = None, timeout: float = 60.0):
                 break
             except OSError:
                 if time.monotonic() - t0 > timeout:
-                    raise RuntimeError(f"the studio did not listen on {url} within {timeout:.0f} s")
+                    raise RuntimeError(f"the studio did not listen on {url} within {timeout:.0f} s") from None
                 time.sleep(0.2)
         yield url, proc
     finally:

@@ -1,11 +1,11 @@
 """What the page lets a person keep: each download is a file name and its bytes, built from the
 studio's state by a small pure function, and sent to the tab whose button was pressed.
 
-* the scene (**Save scene**): the TOML of :func:`core.scene_file.to_toml`, readable by
+* the scene (**Save scene**): the TOML of :func:`core.scene.writer.to_toml`, readable by
   ``python -m core.plan --scene FILE`` and ``python -m studio --scene FILE``;
 * the plan: the ``python -m core.plan --json`` object;
 * the automaton: Spot's HOA text and the SVG the Automaton panel shows;
-* the run: its trace (``core.trace``, JSON lines) and the PNG figures of ``core.report`` (a zip).
+* the run: its trace (``core.execution.trace``, JSON lines) and the PNG figures of ``core.report`` (a zip).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from core.scene_file import to_toml
+from core.scene.writer import to_toml
 
 SVG_HEADER = '<?xml version="1.0" encoding="UTF-8"?>\n'
 

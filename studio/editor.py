@@ -15,7 +15,8 @@ import re
 
 import numpy as np
 
-from core.scene import Scene, SceneError, scene_from_dict
+from core.planning import scene_from_dict
+from core.scene import Scene, SceneError
 
 SOURCE = "the page"
 PALETTE = ("#d62728", "#2ca02c", "#1f5bd6", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22")

@@ -35,11 +35,11 @@ class Snapshot:
     action_index: int | None = None
     dfa_state: int | None = None
     region_of_interest: object | None = None
-    """``core.geometry.PyramidTrunk | ConeTrunk`` of the current relaxed hold (has ``.mesh()``)."""
+    """``core.control.geometry.PyramidTrunk | ConeTrunk`` of the current relaxed hold (has ``.mesh()``)."""
     roi_key: object = None
     """Changes whenever ``region_of_interest`` does (the viewer re-sends the mesh then)."""
     constraints: tuple = ()
-    """Active constraint objects of the current action (``core.constraints``)."""
+    """Active constraint objects of the current action (``core.control.constraints``)."""
     distances: dict[str, float] = field(default_factory=dict)
     """Signed distance of every active constraint, by name."""
     line_cone_angle: float | None = None

@@ -21,8 +21,8 @@ import sys
 import time
 from pathlib import Path
 
+from core.planning import load_scene
 from studio.browser import choose_task, launch_browser, open_page, studio_process
-from core.scene import load_scene
 
 PLAN_LATENCY_JS = """(prev) => new Promise((resolve, reject) => {
   const btn = [...document.querySelectorAll('button')].find(b => b.textContent.trim() === 'Plan');

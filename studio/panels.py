@@ -11,9 +11,8 @@ from dataclasses import dataclass, field
 
 import viser
 
-from core.actions import RELAX_LEVELS
-from core.params import ControllerParams
-
+from core.control.actions import RELAX_LEVELS
+from core.control.params import ControllerParams
 from core.scene import Scene
 from studio import fragments
 from studio.tasks import CUSTOM, preset_titles
@@ -35,7 +34,7 @@ DOWNLOADS = {
     "plan": ("Plan (JSON)", "the python -m core.plan --json object"),
     "hoa": ("Automaton (HOA)", "Spot's HOA text of the automaton planned on"),
     "svg": ("Automaton (SVG)", "the drawing of the Automaton panel"),
-    "trace": ("Run trace (JSONL)", "every 5 ms control step of the run so far (core.trace)"),
+    "trace": ("Run trace (JSONL)", "every 5 ms control step of the run so far (core.execution.trace)"),
     "report": ("Run report (PNG figures)", "the figures of python -m core.report, in a zip"),
 }
 
@@ -80,7 +79,7 @@ class Panels:
     scene_tab: object
     """The Scene tab: :func:`studio.editor_panel.build_editor` fills it."""
     relax: viser.GuiDropdownHandle = None
-    """Relax level of the next run (``core.actions.RELAX_LEVELS``): the thesis's one relaxed step, or all."""
+    """Relax level of the next run (``core.control.actions.RELAX_LEVELS``): the thesis's one relaxed step, or all."""
     person: dict = field(default_factory=dict)
     """The Run tab's "A person moves" controls: ``object`` and ``to`` dropdowns, ``move`` button
     (what a drag does, to an exact place: during a run the task loop replans)."""

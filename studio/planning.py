@@ -1,8 +1,8 @@
 """Planning off the GUI thread: one background search at a time, with progress and Cancel.
 
-:class:`PlanningJob` calls ``core.planner.plan_task(scene, formula, prune=..., cancel=Event,
+:class:`PlanningJob` calls ``core.planning.planner.plan_task(scene, formula, prune=..., cancel=Event,
 progress=callback, placement=...)`` (thesis §3.3-3.5) in a daemon thread and hands the outcome to
-``on_done``: a ``PlanResult`` or a ``core.ltl.TaskError`` (bad input, with its position), or any
+``on_done``: a ``PlanResult`` or a ``core.planning.ltl.TaskError`` (bad input, with its position), or any
 other exception (reported, never raised into the GUI).
 """
 
@@ -14,8 +14,8 @@ import time
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from core.ltl import TaskError
-from core.planner import plan_task
+from core.planning.ltl import TaskError
+from core.planning.planner import plan_task
 from core.scene import Scene
 
 log = logging.getLogger("studio.planning")
@@ -30,7 +30,7 @@ class PlanningOutcome:
 
     formula: str
     result: Any = None
-    """``core.planner.PlanResult`` (status plan/no_plan/cancelled/timeout)."""
+    """``core.planning.planner.PlanResult`` (status plan/no_plan/cancelled/timeout)."""
     task_error: TaskError | None = None
     failure: str | None = None
     seconds: float = 0.0

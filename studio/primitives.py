@@ -1,6 +1,6 @@
 """Drawing the constraint primitives of the current action (thesis §4.2, Table 6.2).
 
-Each family reads the ``geometry`` of the active ``core.constraints`` objects: the walls and table
+Each family reads the ``geometry`` of the active ``core.control.constraints`` objects: the walls and table
 planes (eq. 4.8) as translucent patches, the object cylinders cut by their planes (eqs. 4.9-4.10),
 the robot z-axis cylinder (eq. 4.11), the object centre line (eq. 4.12) and the line-cone about the
 approach axis, and the held-object guards (the resting objects' cylinders on the held object, issue 9)
@@ -50,7 +50,7 @@ def _cone_mesh(apex: np.ndarray, axis: np.ndarray, angle: float, length: float =
 
 
 def families(constraints) -> dict[str, list]:
-    """Active constraints grouped by the drawing families, by class name (``core.constraints``)."""
+    """Active constraints grouped by the drawing families, by class name (``core.control.constraints``)."""
     out: dict[str, list] = {k: [] for k in COLOURS}
     for c in constraints:
         kind = type(c).__name__

@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from core.params import ConstraintParams
-from core.robot import Jaco, pointing_down
+from core.control.params import ConstraintParams
+from core.robots import Jaco, pointing_down
 from core.scene import Scene
 
 POSITION_TOL = 0.002

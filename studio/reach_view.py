@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import viser
 
-from core.robot import Jaco
+from core.robots import Jaco
 from core.scene import Scene
 from studio.reach import Reach, reach_of
 from studio.scene_view import add_reach_mark

@@ -1,4 +1,4 @@
-"""The Jaco drawn from its URDF meshes, placed by ``core.robot.Jaco.link_placements(q)``.
+"""The Jaco drawn from its URDF meshes, placed by ``core.robots.Jaco.link_placements(q)``.
 
 A small loader instead of ``viser.extras.ViserUrdf`` (which needs yourdfpy): the URDF's ``<visual>``
 elements name a COLLADA mesh per link; ``core.sim.meshes`` has converted them once to ``.obj`` in a
@@ -17,7 +17,7 @@ import trimesh
 import viser
 import viser.transforms as vtf
 
-from core.robot import Jaco
+from core.robots import Jaco
 from core.sim.meshes import converted_meshes
 
 ROBOT_COLOUR = (60, 64, 72)

@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.scene import SceneError, load_scene, scene_from_dict
+from core.planning import load_scene, scene_from_dict
+from core.scene import SceneError
 from studio import downloads
 from studio.editor import EditRefused, SceneDraft, blank_data
 from studio.editor_panel import NONE

@@ -1,4 +1,4 @@
-"""The studio's runner: the task loop (``core.taskloop.TaskLoop``, an ``Executor`` that observes and
+"""The studio's runner: the task loop (``core.execution.taskloop.TaskLoop``, an ``Executor`` that observes and
 replans) on a fresh MuJoCo world, seen by the viewer. Dragging an object during a run is a person
 moving it: the loop observes the change and replans; :meth:`ExecutorRunner.news` hands the page
 what happened.
@@ -13,12 +13,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.controller import MotionController
-from core.executor import Executor, cone_angle
-from core.params import ControllerParams
+from core.control.controller import MotionController
+from core.control.params import ControllerParams
+from core.execution.executor import Executor, cone_angle
+from core.execution.taskloop import TaskLoop
 from core.scene import Scene
 from core.sim.world import SimWorld
-from core.taskloop import TaskLoop
 from studio.execution import Snapshot
 
 UPRIGHT = np.array([1.0, 0.0, 0.0, 0.0])
@@ -33,7 +33,7 @@ def make_runner(scene: Scene, plan, start_positions: dict[str, np.ndarray] | Non
                 placement: dict[str, str] | None = None, planning=None,
                 relax: str = ControllerParams.relax) -> "ExecutorRunner":
     """A runner for ``plan`` with objects at ``start_positions`` and regions at ``region_centres``, at
-    relax level ``relax`` (``core.actions.RELAX_LEVELS``).
+    relax level ``relax`` (``core.control.actions.RELAX_LEVELS``).
 
     ``placement`` (object -> location) is where the plan starts, when it was planned from a moved
     state (``plan_task(..., placement=...)``); the scene's initial placement otherwise. With
@@ -59,7 +59,7 @@ def make_runner(scene: Scene, plan, start_positions: dict[str, np.ndarray] | Non
 
 
 class ExecutorRunner:
-    """:class:`studio.execution.Runner` over a :class:`core.executor.Executor`."""
+    """:class:`studio.execution.Runner` over a :class:`core.execution.executor.Executor`."""
 
     def __init__(self, executor: Executor):
         self.executor = executor
@@ -80,7 +80,7 @@ class ExecutorRunner:
 
     @property
     def trace(self):
-        """The run's ``core.trace.Trace`` so far (what Download trace and report write)."""
+        """The run's ``core.execution.trace.Trace`` so far (what Download trace and report write)."""
         return self.executor.trace
 
     def advance(self):

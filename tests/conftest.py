@@ -2,7 +2,7 @@
 
 import pytest
 
-from core.scene import load_scene
+from core.planning import load_scene
 
 
 @pytest.fixture(scope="session")

@@ -24,10 +24,11 @@ from core.campaign.spec import CampaignSpec
 from core.campaign.summary import wilson
 from core.campaign.tasks import RandomTasks, random_task
 from core.campaign.variants import REGION_GAP, Variant, draw_variant
-from core.planner import plan_task
+from core.execution.trace import Trace
+from core.planning import load_scene
+from core.planning.planner import plan_task
 from core.run import run
-from core.scene import SCENES_DIR, load_scene
-from core.trace import Trace
+from core.scene import SCENES_DIR
 
 ROOT = Path(__file__).resolve().parent.parent
 TASKS = "F meat.heat\nF pen.pers  # one transfer each: short runs\n"

@@ -9,13 +9,15 @@ import tomllib
 from pathlib import Path
 
 import pytest
-
-from core.abstraction import Abstraction, placements
-from core.ltl import Automaton, TaskError, parse_task
-from core.planner import plan_task
-from core.product import exhaustive_search, search
-from core.scene import SceneError, circle_fit, load_scene, scene_from_dict, square_fit
 from oracles import is_good_prefix
+
+from core.planning import load_scene, scene_from_dict
+from core.planning.abstraction import Abstraction, placements
+from core.planning.exhaustive import exhaustive_search
+from core.planning.ltl import Automaton, TaskError, parse_task
+from core.planning.planner import plan_task
+from core.planning.product import search
+from core.scene import SceneError, circle_fit, square_fit
 
 SCENES = Path(__file__).parent / "scenes"
 
@@ -133,7 +135,7 @@ def test_plans_with_capacities_are_optimal_against_the_exhaustive_search(tidy):
 
 def test_replans_from_random_states_with_capacities_are_optimal(tidy):
     """Held and loose objects, shared regions, gripper anywhere: fast search == exhaustive search."""
-    from core.abstraction import LOOSE
+    from core.planning.abstraction import LOOSE
 
     rng = random.Random(3)
     formulas = ["F(cup.box & fork.box & X F plate.tray)", "!pen.shelf U (cup.tray & fork.tray)", "F(pen.shelf & F(cup.box & plate.box))"]

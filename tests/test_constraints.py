@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from core.constraints import (
+from core.control.constraints import (
     INF,
     ApproachCone,
     CentreLine,
@@ -16,9 +16,9 @@ from core.constraints import (
     RobotAxisCylinder,
     pyramid_planes,
 )
-from core.geometry import ConeTrunk, Plane, PyramidTrunk
-from core.qp import ControlQP
-from core.robot import EndEffector, Jaco
+from core.control.geometry import ConeTrunk, Plane, PyramidTrunk
+from core.control.qp import ControlQP
+from core.robots import EndEffector, Jaco
 
 RNG = np.random.default_rng(11)
 TARGET = Plane(np.array([0.0, 0.0, 1.0]), 0.06)
@@ -209,7 +209,7 @@ def test_unknown_solver_is_refused():
 
 
 def test_objective_jacobians_match_finite_differences(robot):
-    from core.objectives import PlaneDistanceObjective, PoseObjective
+    from core.control.objectives import PlaneDistanceObjective, PoseObjective
 
     h = 1e-6
     for _ in range(10):
@@ -246,7 +246,7 @@ def pin_exp(w):
 
 
 def test_osqp_stopping_at_its_iteration_limit_is_finished_by_daqp(monkeypatch):
-    import core.qp as qpmod
+    import core.control.qp as qpmod
 
     monkeypatch.setitem(qpmod.OSQP_SETTINGS, "max_iter", 1)
     monkeypatch.setitem(qpmod.OSQP_SETTINGS, "polishing", False)
@@ -267,7 +267,7 @@ def test_osqp_chatter_is_dropped_and_other_output_kept(capsys):
     import osqp
     import scipy.sparse as sp
 
-    from core.solver_output import without_solver_chatter
+    from core.control.solver_output import without_solver_chatter
 
     def chatty_solve():
         s = osqp.OSQP()

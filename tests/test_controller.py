@@ -6,12 +6,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from core.actions import TABLE_4_1, WorldState
-from core.controller import ControlError, MotionController
-from core.geometry import ConeTrunk, PyramidTrunk
-from core.params import ControllerParams
-from core.robot import DOWN, Jaco, pointing_down
-from core.scene import scene_from_dict
+from core.control.actions import TABLE_4_1, WorldState
+from core.control.controller import ControlError, MotionController
+from core.control.geometry import ConeTrunk, PyramidTrunk
+from core.control.params import ControllerParams
+from core.planning import scene_from_dict
+from core.robots import DOWN, Jaco, pointing_down
 from core.steps import ActionKind, ExecutedAction, transfer_actions
 
 HOME = [-1.5381, 3.1347, 1.3312, 3.1416, 1.8035, 0.0327]  # gripper down at (0.30, 0, 0.35)
@@ -144,7 +144,7 @@ def test_a_hold_that_starts_on_its_carry_plane_outside_the_disk_ahead_is_the_exa
     """Level all: a hold set up (again, after a replan) on the plane it carries at, outside the disk
     ahead, gets the exact hold to inter, whose first step is feasible; from below that plane it heads
     ahead as usual (a cone trunk from the start onto the disk)."""
-    from core.actions import carry_height
+    from core.control.actions import carry_height
 
     scene = small_scene()
     world = holding(scene)
@@ -268,7 +268,6 @@ def test_gripper_actions_do_not_move_the_arm(robot):
 
 def test_daqp_gives_the_same_motion(robot):
     scene = small_scene()
-    world = holding(scene)
     action = ExecutedAction(ActionKind.RELAXED_HOLD, "cup", "dst")
     ends = []
     for solver in ("osqp", "daqp"):

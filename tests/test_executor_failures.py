@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.controller import MotionController
-from core.executor import FAILURE_REASONS, ExecutionConfig, Executor
-from core.params import ControllerParams
+from core.control.controller import MotionController
+from core.control.params import ControllerParams
+from core.execution.executor import FAILURE_REASONS, ExecutionConfig, Executor
 from core.steps import ActionKind, ExecutedAction, transfer_actions
 
 pytestmark = pytest.mark.sim

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.controller import MotionController
-from core.executor import Executor, region_of
-from core.params import ControllerParams
-from core.planner import plan_task
-from core.scene import load_scene
+from core.control.controller import MotionController
+from core.control.params import ControllerParams
+from core.execution.executor import Executor, region_of
+from core.planning import load_scene
+from core.planning.planner import plan_task
 from core.steps import ActionKind
 
 pytestmark = pytest.mark.sim

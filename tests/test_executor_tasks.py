@@ -15,13 +15,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.controller import MotionController
-from core.executor import Executor, region_of
-from core.geometry import ConeTrunk
-from core.ltl import Automaton
-from core.params import ControllerParams
-from core.planner import THESIS_TASKS, plan_task
-from core.scene import INTER, load_scene
+from core.control.controller import MotionController
+from core.control.geometry import ConeTrunk
+from core.control.params import ControllerParams
+from core.execution.executor import Executor, region_of
+from core.planning import load_scene
+from core.planning.ltl import Automaton
+from core.planning.planner import THESIS_TASKS, plan_task
+from core.scene import INTER
 from core.steps import ActionKind
 
 TASKS = THESIS_TASKS
@@ -168,7 +169,7 @@ def test_the_grasp_holds_from_grasp_to_place(run):
 
 def test_every_relaxed_step_stays_inside_its_region_of_interest(run):
     """The end-effector path of each relaxed step lies in the region of interest (§5.4) set up for
-    it, within 1 mm measured perpendicular to the region's side (geometry from core.geometry, not the
+    it, within 1 mm measured perpendicular to the region's side (geometry from core.control.geometry, not the
     constraint rows), and the step ends on its target plane."""
     trace, actions = run.result.trace, run.planning.plan.actions
     relaxed = {i for i, a in enumerate(actions) if a.kind is ActionKind.RELAXED_HOLD}

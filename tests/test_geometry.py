@@ -4,7 +4,15 @@ import numpy as np
 import pytest
 import trimesh
 
-from core.geometry import Cone, ConeTrunk, Cylinder, Disk, Line, Plane, PyramidTrunk
+from core.control.geometry import (
+    Cone,
+    ConeTrunk,
+    Cylinder,
+    Disk,
+    Line,
+    Plane,
+    PyramidTrunk,
+)
 
 RNG = np.random.default_rng(3)
 TABLE = Plane(np.array([0.0, 0.0, 1.0]), 0.06)

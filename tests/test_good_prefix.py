@@ -9,13 +9,15 @@ from pathlib import Path
 
 import pytest
 import spot
-
-from core.abstraction import LOOSE, Abstraction, Motion, Node, loose_location
-from core.ltl import Automaton, TaskError, parse_task
-from core.planner import HAND, THESIS_TASKS, plan_task
-from core.product import exhaustive_search, search
-from core.scene import INTER, load_scene
 from oracles import is_extendable, is_good_prefix
+
+from core.planning import load_scene
+from core.planning.abstraction import LOOSE, Abstraction, Motion, loose_location
+from core.planning.exhaustive import exhaustive_search
+from core.planning.ltl import Automaton, TaskError, parse_task
+from core.planning.planner import HAND, THESIS_TASKS, plan_task
+from core.planning.product import search
+from core.scene import INTER
 
 SCENES = Path(__file__).parent / "scenes"
 

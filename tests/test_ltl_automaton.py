@@ -3,7 +3,7 @@
 import pytest
 import spot
 
-from core.ltl import (
+from core.planning.ltl import (
     MAX_FORMULA_CHARS,
     MAX_PROPOSITIONS,
     MAX_TEMPORAL_OPERATORS,
@@ -11,7 +11,7 @@ from core.ltl import (
     TaskError,
     parse_task,
 )
-from core.planner import TABLE_6_1, THESIS_TASKS
+from core.planning.planner import TABLE_6_1, THESIS_TASKS
 
 
 @pytest.mark.parametrize("task", [1, 2, 3, 4])

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from core.plan import main
-from core.planner import THESIS_TASKS
+from core.planning.planner import THESIS_TASKS
 
 ROOT = Path(__file__).resolve().parent.parent
 KITCHEN = Path(__file__).parent / "scenes" / "kitchen3.toml"

@@ -4,8 +4,8 @@ import threading
 
 import pytest
 
-from core.ltl import TaskError
-from core.planner import THESIS_TASKS, Plan, PlanResult, Transfer, plan_task
+from core.planning.ltl import TaskError
+from core.planning.planner import THESIS_TASKS, Plan, PlanResult, Transfer, plan_task
 from core.scene import INTER, SceneError
 from core.steps import TRANSFER_SEQUENCE, ActionKind
 

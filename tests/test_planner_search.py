@@ -4,12 +4,15 @@ import random
 from pathlib import Path
 
 import pytest
-from core.abstraction import Abstraction, Motion, Node
-from core.ltl import Automaton, TaskError, parse_task
-from core.planner import THESIS_TASKS, plan_task
-from core.product import exhaustive_search, search
-from core.scene import INTER, load_scene
 from oracles import is_good_prefix
+
+from core.planning import load_scene
+from core.planning.abstraction import Abstraction, Motion, Node
+from core.planning.exhaustive import exhaustive_search
+from core.planning.ltl import Automaton, TaskError, parse_task
+from core.planning.planner import THESIS_TASKS, plan_task
+from core.planning.product import search
+from core.scene import INTER
 
 SCENES = Path(__file__).parent / "scenes"
 OPTIMAL_EDGES = {1: 29, 2: 29, 3: 55, 4: 57}

@@ -1,4 +1,4 @@
-"""What a control step hands OSQP (core.qp.ControlQP._osqp_data), against its definition written out
+"""What a control step hands OSQP (core.control.qp.ControlQP._osqp_data), against its definition written out
 plainly: unit rows, their bounds divided by the row norms, and a row the box alone keeps unbounded.
 Also the box as JointBox writes it, the retry with a wider box (ControlQP.resolve), the lazy signed
 distances and the end-effector's floats: the pieces of the per-step fast path (issue 10)."""
@@ -6,10 +6,15 @@ distances and the end-effector's floats: the pieces of the per-step fast path (i
 import numpy as np
 import pytest
 
-from core.constraints import INF, JointBox, JointPositionLimits, JointVelocityLimits
-from core.controller import SignedDistances
-from core.qp import BIG, ControlQP
-from core.robot import EndEffector, Jaco
+from core.control.constraints import (
+    INF,
+    JointBox,
+    JointPositionLimits,
+    JointVelocityLimits,
+)
+from core.control.controller import SignedDistances
+from core.control.qp import BIG, ControlQP
+from core.robots import EndEffector, Jaco
 
 RNG = np.random.default_rng(10)
 
@@ -155,10 +160,10 @@ def test_a_control_step_hands_the_qp_each_constraints_own_rows(kind):
     """The controller stacks every constraint's rows over the twist and turns them into joint space in
     one product; an inequality's lower bound it writes once per action (Constraint.rows leaves it). Each
     block of W, lower and upper after a step is what the constraint's own write() gives at that pose."""
-    from core.actions import WorldState
-    from core.controller import MotionController
-    from core.params import ControllerParams
-    from core.scene import load_scene
+    from core.control.actions import WorldState
+    from core.control.controller import MotionController
+    from core.control.params import ControllerParams
+    from core.planning import load_scene
     from core.steps import ActionKind, ExecutedAction
 
     scene = load_scene("assistive")

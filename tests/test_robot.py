@@ -4,8 +4,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from core.robot import DOWN, EE_FRAME, Jaco, find_urdf, pointing_down
-from core.scene import load_scene
+from core.planning import load_scene
+from core.robots import DOWN, EE_FRAME, Jaco, find_urdf, pointing_down
 
 RNG = np.random.default_rng(7)
 
@@ -44,7 +44,7 @@ def test_jacobian_matches_finite_differences(robot):
     for _ in range(10):
         q = robot.random_configuration(RNG)
         ee = robot.forward(q)
-        J, p0, R0 = ee.jacobian.copy(), ee.position.copy(), ee.rotation.copy()
+        J, R0 = ee.jacobian.copy(), ee.rotation.copy()
         for i in range(6):
             dq = np.zeros(6)
             dq[i] = h

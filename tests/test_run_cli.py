@@ -9,7 +9,7 @@ import pytest
 
 from core import report as report_cli
 from core import run as run_cli
-from core.trace import Trace, TraceError
+from core.execution.trace import Trace, TraceError
 
 ONE_TRANSFER = "F meat.heat"
 

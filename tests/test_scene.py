@@ -4,7 +4,8 @@ import math
 
 import pytest
 
-from core.scene import SceneError, load_scene, scene_from_dict
+from core.planning import load_scene, scene_from_dict
+from core.scene import SceneError
 
 
 def test_assistive_scene_matches_spec():

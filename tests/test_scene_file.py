@@ -7,9 +7,10 @@ import tomllib
 
 import pytest
 
-from core.planner import THESIS_TASKS
-from core.scene import SceneError, load_scene, scene_from_dict
-from core.scene_file import meaning, scene_data, scene_toml, to_toml
+from core.planning import load_scene, scene_from_dict
+from core.planning.planner import THESIS_TASKS
+from core.scene import SceneError
+from core.scene.writer import meaning, scene_data, scene_toml, to_toml
 
 
 def test_saved_scene_loads_back_equal_in_meaning(tmp_path):

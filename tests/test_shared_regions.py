@@ -1,7 +1,7 @@
 """Regions that hold several objects (issue 9): placing into free space, the held-object guard, picking.
 
 The MuJoCo runs read every outcome from physics (object poses, tilt, region membership by
-``core.executor.region_of``), never from the controller's own targets.
+``core.execution.executor.region_of``), never from the controller's own targets.
 """
 
 from __future__ import annotations
@@ -12,12 +12,12 @@ import math
 import numpy as np
 import pytest
 
-from core.actions import WorldState
-from core.controller import MotionController, RegionFull
-from core.executor import Executor, region_of
-from core.packing import free_spot, guard_radius, initial_layout, target_distance
-from core.params import ControllerParams
-from core.scene import scene_from_dict
+from core.control.actions import WorldState
+from core.control.controller import MotionController, RegionFull
+from core.control.params import ControllerParams
+from core.execution.executor import Executor, region_of
+from core.planning import scene_from_dict
+from core.scene.packing import free_spot, guard_radius, initial_layout, target_distance
 from core.steps import ActionKind, ExecutedAction, transfer_actions
 
 HOME = [-1.5381, 3.1347, 1.3312, 3.1416, 1.8035, 0.0327]
@@ -100,7 +100,7 @@ def test_a_full_region_refuses_the_relaxed_hold_naming_what_it_holds():
     ctrl = MotionController(scene)
     with pytest.raises(RegionFull, match=r"free space left in box cannot take the d: box holds a, b \(2 of capacity 2\)"):
         ctrl.begin(ExecutedAction(ActionKind.RELAXED_HOLD, "d", "box"), np.array(HOME), world)
-    from core.executor import FAILURE_REASONS
+    from core.execution.executor import FAILURE_REASONS
 
     assert "region_full" in FAILURE_REASONS
 
@@ -178,7 +178,7 @@ def test_picking_from_a_shared_region_takes_that_object_and_leaves_its_neighbour
 
 
 def test_the_studio_draws_the_guards_as_their_own_primitive_family():
-    from core.constraints import HeldObjectGuard, ObjectCylinders
+    from core.control.constraints import HeldObjectGuard, ObjectCylinders
     from studio.panels import PRIMITIVES
     from studio.primitives import COLOURS, families
 

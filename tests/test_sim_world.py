@@ -10,8 +10,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from core.robot import Jaco, pointing_down
-from core.scene import load_scene
+from core.planning import load_scene
+from core.robots import Jaco, pointing_down
 from core.sim import MeshError, SimWorld, converted_meshes
 from core.sim.meshes import robot_urdf
 from core.sim.world import ARM, ARM_JOINTS, FINGER_JOINTS, OBJECT, STATIC
@@ -152,7 +152,7 @@ def test_objects_and_regions_can_be_moved_and_reset(fresh, scene):
 
 
 def _servo_to(world: SimWorld, robot: Jaco, target: np.ndarray, speed: float = 0.2, log=None) -> None:
-    """Resolved-rate motion of the end-effector to ``target`` (gripper down), independent of core.controller."""
+    """Resolved-rate motion of the end-effector to ``target`` (gripper down), independent of core.control.controller."""
     R_d = pointing_down(0.0)
     for _ in range(4000):
         ee = robot.forward(world.q)

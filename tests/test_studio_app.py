@@ -8,17 +8,16 @@ import numpy as np
 import pytest
 import viser
 
-from core.ltl import Automaton
-from core.planner import PlanResult
-from core.scene import load_scene
+from core.planning import load_scene
+from core.planning.ltl import Automaton
+from core.planning.planner import PlanResult
 from studio.__main__ import main
 from studio.app import Studio
-from studio.placement import dfa_state_after, placement_of
 from studio.browser import free_port
+from studio.placement import dfa_state_after, placement_of
 from studio.planning import PlanningOutcome
 from studio.run_state import Event, Phase
 from studio.scene_view import REGION_HANDLE_OFFSET
-from core.scene import load_scene
 
 THESIS_TASKS = load_scene("assistive").tasks
 

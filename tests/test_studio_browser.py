@@ -12,8 +12,14 @@ from pathlib import Path
 
 import pytest
 
-from studio.browser import CHROMIUM, choose_task, launch_browser, open_page, studio_process
-from core.scene import load_scene
+from core.planning import load_scene
+from studio.browser import (
+    CHROMIUM,
+    choose_task,
+    launch_browser,
+    open_page,
+    studio_process,
+)
 
 THESIS_TASKS = load_scene("assistive").tasks
 

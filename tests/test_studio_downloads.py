@@ -1,5 +1,5 @@
 """Every download of the page, parsed by a reader that does not share the studio's code: JSON,
-Spot's HOA parser, an XML parser, core.trace's loader, PNG decoding; refusals before there is one."""
+Spot's HOA parser, an XML parser, core.execution.trace's loader, PNG decoding; refusals before there is one."""
 
 from __future__ import annotations
 
@@ -9,11 +9,10 @@ import xml.etree.ElementTree as ET
 import zipfile
 
 import matplotlib.image as mpimg
-import pytest
 import spot
-
-from core.trace import Trace
 from test_studio_app import THESIS_TASKS, plan, server, studio, wait_for  # noqa: F401 - fixtures
+
+from core.execution.trace import Trace
 from studio.run_state import Phase
 
 

@@ -8,13 +8,13 @@ import tomllib
 
 import numpy as np
 import pytest
+from test_studio_app import plan, server, studio  # noqa: F401 - fixtures
 
-from core.scene import load_scene, scene_from_dict
-from core.scene_file import meaning
+from core.planning import load_scene, scene_from_dict
+from core.scene.writer import meaning
 from studio.editor import EditRefused, SceneDraft, blank_data
 from studio.run_state import Phase
 from studio.tasks import CUSTOM
-from test_studio_app import plan, server, studio  # noqa: F401 - fixtures
 
 
 @pytest.fixture

@@ -9,10 +9,16 @@ from pathlib import Path
 import pytest
 import spot
 
+from core.planning import load_scene
 from studio import fragments
-from studio.automaton_view import MAX_LAYER_WIDTH, AutomatonGraph, automaton_svg, graph_from_automaton, layered_layout
+from studio.automaton_view import (
+    MAX_LAYER_WIDTH,
+    AutomatonGraph,
+    automaton_svg,
+    graph_from_automaton,
+    layered_layout,
+)
 from studio.run_state import TRANSITIONS, Event, Phase, Refused, RunStateMachine
-from core.scene import load_scene
 from studio.tasks import CUSTOM, preset_by_title, preset_titles
 
 THESIS_TASKS = load_scene("assistive").tasks
@@ -84,7 +90,7 @@ def test_run_edges_are_highlighted_and_labels_escaped():
 
 
 def test_graph_from_core_automaton():
-    ltl = pytest.importorskip("core.ltl")
+    ltl = pytest.importorskip("core.planning.ltl")
     a = ltl.Automaton.from_formula(THESIS_TASKS[0].formula)
     g = graph_from_automaton(a)
     assert (len(g.states), len(g.edges), g.initial) == (3, 5, a.initial)

@@ -9,10 +9,10 @@ import copy
 import numpy as np
 import pytest
 
-from core.actions import WorldState
-from core.controller import MotionController
-from core.robot import Jaco
-from core.scene import scene_from_dict
+from core.control.actions import WorldState
+from core.control.controller import MotionController
+from core.planning import scene_from_dict
+from core.robots import Jaco
 from core.steps import ActionKind, ExecutedAction
 from studio.reach import reach_map, reach_of
 

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import functools
 import io
-import time
 import json
+import time
 import tomllib
 import xml.etree.ElementTree as ET
 import zipfile
@@ -15,11 +15,11 @@ import zipfile
 import matplotlib.image as mpimg
 import pytest
 import spot
-
-from core.scene import load_scene
-from core.trace import Trace
-from studio.browser import choose_task, open_page, studio_process
 from test_studio_browser import _need_browser, browser  # noqa: F401 - the shared chromium fixture
+
+from core.execution.trace import Trace
+from core.planning import load_scene
+from studio.browser import choose_task, open_page, studio_process
 
 pytestmark = pytest.mark.browser
 

@@ -9,13 +9,13 @@ import math
 
 import numpy as np
 import pytest
-
-from core.executor import region_of
-from core.planner import THESIS_TASKS, plan_task
-from core.scene import load_scene
-from core.steps import ActionKind
-from core.taskloop import Disturbance, DisturbanceError, TaskLoop
 from oracles import is_extendable, is_good_prefix
+
+from core.execution.executor import region_of
+from core.execution.taskloop import Disturbance, DisturbanceError, TaskLoop
+from core.planning import load_scene
+from core.planning.planner import THESIS_TASKS, plan_task
+from core.steps import ActionKind
 
 pytestmark = pytest.mark.sim
 
@@ -151,7 +151,7 @@ def test_malformed_disturbances_are_refused_with_a_message(scene):
 
 
 def test_replans_are_bounded(scene):
-    from core.taskloop import LoopConfig
+    from core.execution.taskloop import LoopConfig
 
     planning = plan_task(scene, TASK1)
     loop = TaskLoop(scene, planning, [Disturbance.parse("0.5:salad:pers2", scene)], loop=LoopConfig(replan_limit=0))

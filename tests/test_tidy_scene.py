@@ -6,12 +6,11 @@ import itertools
 
 import numpy as np
 import pytest
-
-from core.actions import WorldState
-from core.executor import region_of
-from core.run import run
-from core.scene import load_scene
 from oracles import is_good_prefix
+
+from core.control.actions import WorldState
+from core.planning import load_scene
+from core.run import run
 
 pytestmark = pytest.mark.sim
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import importlib
 import sys
 
-from core.solver_output import without_solver_chatter
+from core.control.solver_output import without_solver_chatter
 
 BENCHES = {
     "planner": "automaton sizes, explored product nodes and planning time for thesis tasks 1-4",
@@ -25,7 +25,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  {name:12s} {what}", file=sys.stderr)
         return 2
     module = importlib.import_module(f"core.bench.{argv[0]}")
-    with without_solver_chatter():  # OSQP's "Polishing not needed" lines (core.solver_output)
+    with without_solver_chatter():  # OSQP's "Polishing not needed" lines (core.control.solver_output)
         return int(module.main(argv[1:]) or 0)
 
 

@@ -21,14 +21,14 @@ import time
 
 import numpy as np
 
-from core.actions import WorldState
-from core.constraints import PlaneKeepOut, PointCone, pyramid_planes
-from core.controller import MotionController
-from core.geometry import ConeTrunk, Plane, PyramidTrunk
-from core.params import ConstraintParams, ControllerParams
-from core.robot import Jaco
-from core.scene import load_scene
-from core.solver_output import without_solver_chatter
+from core.control.actions import WorldState
+from core.control.constraints import PlaneKeepOut, PointCone, pyramid_planes
+from core.control.controller import MotionController
+from core.control.geometry import ConeTrunk, Plane, PyramidTrunk
+from core.control.params import ConstraintParams, ControllerParams
+from core.control.solver_output import without_solver_chatter
+from core.planning import load_scene
+from core.robots import Jaco
 from core.steps import ActionKind, ExecutedAction
 
 PINK_ABSENT = "pink is not installed (pip install pin-pink, with daqp): the peer was not measured"
@@ -196,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.samples < 1 or args.runs < 1:
         ap.error("--samples and --runs must be positive")
-    with without_solver_chatter():  # OSQP's "Polishing not needed" lines (core.solver_output)
+    with without_solver_chatter():  # OSQP's "Polishing not needed" lines (core.control.solver_output)
         m = measure(args.samples, args.runs)
     if args.json:
         print(json.dumps({"point_cone_ms": round(m["point_cone"], 5), "planes_ms": round(m["planes"], 5),

@@ -25,13 +25,14 @@ import time
 
 import numpy as np
 
-from core.actions import RELAX_LEVELS
-from core.controller import MotionController
-from core.executor import Executor
-from core.params import ControllerParams
-from core.planner import THESIS_TASKS, plan_task
+from core.control.actions import RELAX_LEVELS
+from core.control.controller import MotionController
+from core.control.params import ControllerParams
+from core.execution.executor import Executor
+from core.planning import load_scene
+from core.planning.planner import THESIS_TASKS, plan_task
 from core.run import quiet_stdout
-from core.scene import REGION_SHAPES, load_scene
+from core.scene import REGION_SHAPES
 from core.sim import SimWorld
 
 TASKS = THESIS_TASKS
@@ -91,7 +92,6 @@ def measure(task: int = 2, regions: str = "square", runs: int = 3, record: bool 
         "regions": regions,
         "relax": relax,
         "runs": runs,
-        "actions": len(result.plan.actions),
         "sim_seconds": sim,
         "wall_seconds": wall,
         "realtime_factor": sim / wall,

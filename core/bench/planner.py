@@ -17,12 +17,13 @@ import statistics
 import sys
 import time
 
-from core.abstraction import Abstraction
 from core.bench.shared_regions import bench_shared, render_shared
-from core.ltl import Automaton
-from core.planner import TABLE_6_1, THESIS_TASKS, plan_task
-from core.product import exhaustive_search
-from core.scene import Location, ObjectSpec, Scene, load_scene
+from core.planning import load_scene
+from core.planning.abstraction import Abstraction
+from core.planning.exhaustive import exhaustive_search
+from core.planning.ltl import Automaton
+from core.planning.planner import TABLE_6_1, THESIS_TASKS, plan_task
+from core.scene import Location, ObjectSpec, Scene
 
 SPLITS = (1, 2, 4)
 

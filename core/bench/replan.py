@@ -1,8 +1,8 @@
 """``python -m core.bench replan [--json] [--runs N] [--states N] [--seed S]``: the task loop's
-replanning step, observed state -> new plan (:func:`core.planner.plan_task` with ``placement``,
-``held``, ``automaton_state`` and the run's automaton reused, as :class:`core.taskloop.TaskLoop`
+replanning step, observed state -> new plan (:func:`core.planning.planner.plan_task` with ``placement``,
+``held``, ``automaton_state`` and the run's automaton reused, as :class:`core.execution.taskloop.TaskLoop`
 calls it, after the run's first plan: a replan reuses that plan's heuristic when its relaxed graph
-holds the new start, see ``core.product._cached_heuristic``).
+holds the new start, see ``core.planning.product._cached_heuristic``).
 
 Two sets of observed states on the assistive scene: the disturbance cases of the task-loop tests
 (a person serves the salad first, takes back the placed book, takes the meat out of the gripper, puts
@@ -21,10 +21,11 @@ import statistics
 import sys
 import time
 
-from core.abstraction import LOOSE, Abstraction
-from core.ltl import Automaton
-from core.planner import THESIS_TASKS, plan_task
-from core.scene import INTER, load_scene
+from core.planning import load_scene
+from core.planning.abstraction import LOOSE, Abstraction
+from core.planning.ltl import Automaton
+from core.planning.planner import THESIS_TASKS, plan_task
+from core.scene import INTER
 
 START = {"meat": "prep", "salad": "wait", "book": "pers1", "pen": "pen"}
 DISTURBANCES = [

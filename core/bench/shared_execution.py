@@ -18,9 +18,10 @@ import time
 
 import numpy as np
 
-from core.actions import WorldState
+from core.control.actions import WorldState
+from core.planning import load_scene
 from core.run import run
-from core.scene import REGION_SHAPES, load_scene
+from core.scene import REGION_SHAPES
 
 
 def measure(title: str, shape: str, relax: str) -> dict:

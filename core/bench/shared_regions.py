@@ -17,11 +17,12 @@ import dataclasses
 import statistics
 import time
 
-from core.abstraction import Abstraction
-from core.ltl import Automaton
-from core.planner import THESIS_TASKS, plan_task
-from core.product import exhaustive_search
-from core.scene import Location, ObjectSpec, Scene, load_scene
+from core.planning import load_scene
+from core.planning.abstraction import Abstraction
+from core.planning.exhaustive import exhaustive_search
+from core.planning.ltl import Automaton
+from core.planning.planner import THESIS_TASKS, plan_task
+from core.scene import Location, ObjectSpec, Scene
 
 SORT_FORMULA = "F(r1.red & r2.red & r3.red & b1.blue & b2.blue & b3.blue)"
 

@@ -22,7 +22,6 @@ import sys
 import threading
 from pathlib import Path
 
-from core.actions import RELAX_LEVELS
 from core.campaign.campaign import comparable, only_run, run_campaign, write_report
 from core.campaign.engines import EngineError, LocalEngine, RayEngine, import_ray
 from core.campaign.results import CampaignDirError
@@ -30,9 +29,11 @@ from core.campaign.spec import CampaignSpec
 from core.campaign.tasks import GenerationError, RandomTasks, TaskFileError, read_tasks
 from core.campaign.variants import VariantError
 from core.cli import EXIT_BAD_INPUT, EXIT_OK, Parser
-from core.executor import ExecutionConfig
-from core.params import ControllerParams
-from core.scene import REGION_SHAPES, SceneError, load_scene, resolve_scene_path
+from core.control.actions import RELAX_LEVELS
+from core.control.params import ControllerParams
+from core.execution.executor import ExecutionConfig
+from core.planning import load_scene
+from core.scene import REGION_SHAPES, SceneError, resolve_scene_path
 
 EXIT_INTERRUPTED = 130
 CRASH_ENV = "TASKRELAX_CAMPAIGN_CRASH"

@@ -77,8 +77,8 @@ def write_report(out: Path, rows: list[dict]) -> dict:
 def only_run(spec: CampaignSpec, out: Path, index: int) -> tuple[dict, dict | None, list[Path]]:
     """Rerun run ``index`` in this process with its trace and figures in ``out/runs/INDEX/``;
     returns (the row, the row recorded in results.jsonl or None, the files written)."""
+    from core.execution.trace import Trace
     from core.report import write_figures
-    from core.trace import Trace
 
     check_campaign(out, spec.identity())
     recorded = ResultsFile(out).load().get(index)

@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from core.campaign.summary import VIOLATION  # noqa: E402
-from core.trace import unit_of  # noqa: E402
+from core.execution.trace import unit_of  # noqa: E402
 
 
 def _bars(ax, groups: dict, title: str, xlabel: str) -> None:

@@ -8,10 +8,10 @@ A row (one line of ``results.jsonl``)::
      "sim_seconds", "planning_seconds", "wall_seconds"}
 
 ``reason`` is None for a success, else the task loop's failure reason (``stalled``, ``time_limit``,
-``violated``, ... see :mod:`core.executor` and :mod:`core.taskloop`), the planner's status
+``violated``, ... see :mod:`core.execution.executor` and :mod:`core.execution.taskloop`), the planner's status
 (``no_plan``, ``timeout``), ``misplaced`` (the plan ran to the end without a replan but an object
 no person moved does not rest upright in the region the plan put it in, read from MuJoCo physics by
-:func:`core.executor.region_of`) or ``error`` (the run raised or killed its worker;
+:func:`core.execution.executor.region_of`) or ``error`` (the run raised or killed its worker;
 ``message`` is the traceback's last line). ``worst_tilt`` is the largest angle (rad) of the
 end-effector approach axis to the downward vertical over the run (the line-cone of Fig. 6.8).
 Every field but ``planning_seconds`` and ``wall_seconds`` is the same whenever the run is repeated.
@@ -26,7 +26,7 @@ import traceback
 from dataclasses import replace
 
 from core.campaign.spec import CampaignSpec
-from core.executor import ExecutionConfig
+from core.execution.executor import ExecutionConfig
 from core.run import quiet_stdout, report_json, run
 from core.scene import INTER
 

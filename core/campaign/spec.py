@@ -17,9 +17,10 @@ import numpy as np
 
 from core.campaign.tasks import RandomTasks, drawn_transfers, random_task
 from core.campaign.variants import Variant, draw_variant
-from core.params import ControllerParams
-from core.scene import Scene, scene_from_dict
-from core.taskloop import Disturbance
+from core.control.params import ControllerParams
+from core.execution.taskloop import Disturbance
+from core.planning import scene_from_dict
+from core.scene import Scene
 
 VARIANT_STREAM, TASK_STREAM, DISTURB_STREAM = 0, 1, 2
 """Independent random streams of a run (so a task never shifts when the variant rules change)."""
@@ -60,7 +61,7 @@ class CampaignSpec:
     action_time_limit: float = 30.0
     relax: str = ControllerParams.relax
     disturb_rate: float = 0.0
-    """Mean number of disturbances (a person moving an object, :class:`core.taskloop.Disturbance`) per run."""
+    """Mean number of disturbances (a person moving an object, :class:`core.execution.taskloop.Disturbance`) per run."""
     crash: tuple[int, str] | None = field(default=None, compare=False)
     """Fault injection for tests: (index, "exit" | "raise") makes that run kill or fail its worker."""
 

@@ -17,7 +17,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from core.trace import unit_of
+from core.execution.trace import unit_of
 
 Z95 = 1.959963984540054
 """Standard normal quantile of 0.975."""
@@ -167,7 +167,7 @@ def markdown(s: dict) -> str:
     lines += [f"| {k} | {_pct(v)} |" for k, v in s["by_transfers"].items()]
     lines += [
         "",
-        f"Worst signed distance per constraint (negative: inside the keep-out side; runs below -1 mm / -1 mrad counted):",
+        "Worst signed distance per constraint (negative: inside the keep-out side; runs below -1 mm / -1 mrad counted):",
         "",
         "| constraint | worst | in run | median of runs | p1 of runs | runs below -1 | runs |",
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",

@@ -9,7 +9,7 @@ formulas are syntactic guarantee (co-safe) formulas, so a finite plan can finish
               | goal(d-1) & goal(d')  |  goal(d-1) | goal(d')      d' in 1..d-1
     state    := literal  |  literal & literal                      literal := atom | !atom
 
-A draw counts only if the planner (:func:`core.planner.plan_task`, Spot's automaton and the product
+A draw counts only if the planner (:func:`core.planning.planner.plan_task`, Spot's automaton and the product
 search) finds a plan of exactly the drawn number of transfers from the variant's initial placement:
 formulas that already hold, that no placement can satisfy, that the planner cannot decide within
 :data:`PLANNING_BUDGET`, or that need a different number of transfers are drawn again. The draws
@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from core.ltl import TaskError, parse_task
-from core.planner import plan_task
+from core.planning.ltl import TaskError, parse_task
+from core.planning.planner import plan_task
 from core.scene import Scene
 
 PLANNING_BUDGET = 5.0

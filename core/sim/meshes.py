@@ -16,7 +16,7 @@ from pathlib import Path
 
 import trimesh
 
-from core.robot import RobotModelError, find_urdf
+from core.robots import RobotModelError, find_urdf
 
 CONVERTER_VERSION = "1"
 """Bump to invalidate every cached conversion."""

@@ -32,8 +32,8 @@ import mujoco
 import numpy as np
 import trimesh
 
-from core.packing import initial_layout
 from core.scene import Scene
+from core.scene.packing import initial_layout
 from core.sim.meshes import converted_meshes, robot_urdf
 
 ARM_JOINTS = tuple(f"j2s6s200_joint_{i}" for i in range(1, 7))
@@ -357,7 +357,7 @@ class SimWorld:
         self.data.qpos[self._ids.arm_qpos] = q0
         self._q_ref = q0.copy()
         self._gripper_closed = False
-        layout = initial_layout(self.scene)  # several objects in one location stand apart (core.packing)
+        layout = initial_layout(self.scene)  # several objects in one location stand apart (core.scene.packing)
         for name in self.scene.object_names:
             c = layout[name]
             self.move_object(name, [c[0], c[1], self.scene.table_top + self.scene.object_size / 2])

@@ -15,8 +15,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from core.geometry import Plane
-from core.robot import EndEffector
+from core.control.geometry import Plane
+from core.robots import EndEffector
 
 
 class PoseObjective:

@@ -141,10 +141,10 @@ class ControlQP:
                       self._largest, self.upper, self._redundant_hi, self._osqp_u_rows, self._row_big)
         self.box_ready = False
         """Set by whoever fills the box when it already has box_lo <= box_hi, all finite
-        (:class:`core.constraints.JointBox` does): :meth:`solve` then takes it as it is."""
+        (:class:`core.control.constraints.JointBox` does): :meth:`solve` then takes it as it is."""
         self.rows_bounded_below: bool | None = None
         """Whether some row may have a lower bound above -INF (an equality); False: none ever has
-        (:attr:`core.constraints.Constraint.bounded_below`); None: look at every solve."""
+        (:attr:`core.control.constraints.Constraint.bounded_below`); None: look at every solve."""
 
     # ---- assembly ------------------------------------------------------------------------------
     def _box(self) -> None:
@@ -370,7 +370,7 @@ class ControlQP:
         OSQP 1.x prints "Polishing not needed - no active set detected" on every solve whose optimum
         has no active constraint, whatever ``verbose`` says (osqp/osqp#785); polishing such a
         solve does nothing anyway. The few lines left (OSQP guesses the active set on its scaled
-        data) are dropped by :mod:`core.solver_output` in the CLIs and the studio. Consecutive control steps share their active set almost always.
+        data) are dropped by :mod:`core.control.solver_output` in the CLIs and the studio. Consecutive control steps share their active set almost always.
         """
         y = sol.y
         active = y is not None and float(y.dot(y)) > 1e-18  # a nonzero dual: ||y|| > 1e-9

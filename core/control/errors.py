@@ -1,7 +1,7 @@
-"""What the motion controller raises when it cannot set an action up (re-exported by :mod:`core.controller`).
+"""What the motion controller raises when it cannot set an action up (re-exported by :mod:`core.control.controller`).
 
-Both live here, below the controller and the set-up it calls (:mod:`core.landing`,
-:mod:`core.regions_of_interest`), so that set-up can raise them without importing the controller.
+Both live here, below the controller and the set-up it calls (:mod:`core.control.landing`,
+:mod:`core.control.regions_of_interest`), so that set-up can raise them without importing the controller.
 """
 
 from __future__ import annotations

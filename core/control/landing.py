@@ -1,7 +1,7 @@
 """The held object among the objects already resting (issue 9; thesis §7.2, §6.3.1).
 
-:class:`LandingPlanner` answers, for the motion controller (:mod:`core.controller`) and the regions
-of interest it sets up (:mod:`core.regions_of_interest`), where the held object is and where it may
+:class:`LandingPlanner` answers, for the motion controller (:mod:`core.control.controller`) and the regions
+of interest it sets up (:mod:`core.control.regions_of_interest`), where the held object is and where it may
 go down:
 
 * where it sits in the hand: its horizontal offset from the end-effector (:meth:`~LandingPlanner.grasp_offset`,
@@ -10,9 +10,9 @@ go down:
 * its guard along the carry, W(c_j^held): every resting object's cylinder of radius
   ``r_held + r_j + guard_margin`` on the held object's centre (:meth:`~LandingPlanner.held_guard`);
 * the free disk of a region's relaxed target it lands in, in a region of capacity > 1 or one a
-  resting object's guard reaches into (:meth:`~LandingPlanner.spot`, :func:`core.packing.free_spot`),
-  or :class:`~core.control_errors.RegionFull`; and the yaw it lands with there, so the open fingers
-  miss the neighbours (:meth:`~LandingPlanner.yaw`, :func:`core.actions.landing_yaw`).
+  resting object's guard reaches into (:meth:`~LandingPlanner.spot`, :func:`core.scene.packing.free_spot`),
+  or :class:`~core.control.errors.RegionFull`; and the yaw it lands with there, so the open fingers
+  miss the neighbours (:meth:`~LandingPlanner.yaw`, :func:`core.control.actions.landing_yaw`).
 
 Nothing here depends on the action being run beyond the next relaxed hold, passed in: one planner
 serves every action of a controller.
@@ -24,12 +24,18 @@ import math
 
 import numpy as np
 
-from core import actions as A
-from core.actions import WorldState
-from core.constraints import HeldObjectGuard
-from core.control_errors import RegionFull
-from core.packing import FreeSpot, free_spot, guard_radius, reaching, target_distance
-from core.params import ConstraintParams
+from core.control import actions as A
+from core.control.actions import WorldState
+from core.control.constraints import HeldObjectGuard
+from core.control.errors import RegionFull
+from core.control.params import ConstraintParams
+from core.scene.packing import (
+    FreeSpot,
+    free_spot,
+    guard_radius,
+    reaching,
+    target_distance,
+)
 from core.steps import ActionKind, ExecutedAction
 
 __all__ = ["LandingPlanner", "LANDING_FALLBACK"]
@@ -47,7 +53,7 @@ class LandingPlanner:
 
     @property
     def guard_separation(self) -> float:
-        """Least distance between a held and a resting object's centres (core.packing.guard_radius)."""
+        """Least distance between a held and a resting object's centres (core.scene.packing.guard_radius)."""
         l = self.scene.object_size
         return guard_radius(l, l, self.cp.guard_margin)
 
@@ -101,7 +107,7 @@ class LandingPlanner:
 
     # ---- where it lands --------------------------------------------------------------------------
     def spot(self, location: str, world: WorldState) -> FreeSpot | None:
-        """The free disk of ``location``'s relaxed target the held object lands in (core.packing): in a
+        """The free disk of ``location``'s relaxed target the held object lands in (core.scene.packing): in a
         region of capacity > 1, or one a resting object's guard reaches into, the disk farthest along
         the way in (from ``inter`` through the region's centre), so the region fills from its far
         side; None otherwise (the thesis's relaxed hold into the whole target).
@@ -171,7 +177,7 @@ class LandingPlanner:
         return landing is not None and landing[1] is None
 
     def yaw(self, spot: FreeSpot, ee, world: WorldState) -> float:
-        """The yaw to put the held object down with in ``spot`` (:func:`core.actions.landing_yaw`)."""
+        """The yaw to put the held object down with in ``spot`` (:func:`core.control.actions.landing_yaw`)."""
         return A.landing_yaw(A.ee_yaw(ee.rotation), spot.center, A.neighbour_centres(world, spot.center), world.object_size)
 
     def turn(self, then: ExecutedAction | None, ee, world: WorldState) -> float | None:

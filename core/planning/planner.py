@@ -16,10 +16,11 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable, NamedTuple
 
-from core.abstraction import LOOSE, Abstraction, Motion, Node, PlacementError
-from core.ltl import GUARD_SECONDS, Automaton, TaskError, parse_task
-from core.product import SearchResult, search, start_state
-from core.scene import INTER, Scene, load_scene
+from core.planning.abstraction import LOOSE, Abstraction, Motion, Node, PlacementError
+from core.planning.ltl import GUARD_SECONDS, Automaton, TaskError, parse_task
+from core.planning.presets import load_scene
+from core.planning.product import SearchResult, search, start_state
+from core.scene import INTER, Scene
 from core.steps import ExecutedAction, transfer_actions
 
 __all__ = ["plan_task", "PlanResult", "Plan", "PlanNode", "Transfer", "TaskError", "THESIS_TASKS"]
@@ -253,7 +254,7 @@ def plan_task(
     that stops it when set; ``progress`` receives the explored count now and then.
 
     Planning from an observed state (a replan): ``placement`` (``{object: location}``, a location
-    of the scene or :data:`~core.abstraction.LOOSE` for an object resting outside every region)
+    of the scene or :data:`~core.planning.abstraction.LOOSE` for an object resting outside every region)
     replaces the scene's initial placement; ``held`` is the object in the gripper (its placement
     entry omitted or None) and ``gripper`` the end-effector's location (default ``inter``);
     ``automaton_state`` is the state reached by the word observed so far (its last letter the

@@ -3,10 +3,10 @@
 The thesis adapts at the motion level only (§7.2: the scene is static unless tracked). Here the
 executor also closes the loop at the task level. Every control period :class:`Observer` reads, for
 each object, the region whose area holds it at rest on the table, ``None`` while the gripper holds
-it, or :data:`~core.abstraction.LOOSE` when it rests outside every region (debounced: a value counts
+it, or :data:`~core.planning.abstraction.LOOSE` when it rests outside every region (debounced: a value counts
 once it has held for :attr:`LoopConfig.settle_seconds` with the object at rest).
 
-:class:`TaskLoop` is an :class:`~core.executor.Executor` that follows the automaton along the
+:class:`TaskLoop` is an :class:`~core.execution.executor.Executor` that follows the automaton along the
 plan's run (``Plan.action_nodes``) as long as the observation is what the plan expects. When it
 departs — a person moved an object, a grasp was lost, a place ended outside its region, an object
 was knocked out — the loop lets a gripper action (grasp, place) finish, cuts the current motion
@@ -16,7 +16,7 @@ automaton reads the observed placement's letter. Then, by the state it reaches:
 * a goal state: the task is done (a person may finish it);
 * a state from which no goal can be reached (or the rejecting sink): the run stops with reason
   ``violated``, naming the change that made the task impossible;
-* otherwise it replans from the observed state (:func:`core.planner.plan_task` with ``placement``,
+* otherwise it replans from the observed state (:func:`core.planning.planner.plan_task` with ``placement``,
   ``held`` and ``automaton_state``) and goes on; more than :attr:`LoopConfig.replan_limit` replans
   stop the run with ``replan_limit``.
 
@@ -37,11 +37,19 @@ from typing import Sequence
 
 import numpy as np
 
-from core.abstraction import LOOSE, is_loose_location
-from core.executor import (UPRIGHT_TOLERANCE, ExecutionConfig, ExecutionResult, Executor, Failure, StepReport,
-                           region_of, tilt)
-from core.ltl import Automaton
-from core.planner import PlanResult, plan_task
+from core.execution.executor import (
+    UPRIGHT_TOLERANCE,
+    ExecutionConfig,
+    ExecutionResult,
+    Executor,
+    Failure,
+    StepReport,
+    region_of,
+    tilt,
+)
+from core.planning.abstraction import LOOSE, is_loose_location
+from core.planning.ltl import Automaton
+from core.planning.planner import PlanResult, plan_task
 from core.scene import INTER, Scene
 from core.steps import ActionKind, ExecutedAction
 

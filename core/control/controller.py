@@ -1,7 +1,7 @@
 """The constrained motion controller (thesis §4.1, Table 4.1, Table 6.3).
 
 Per action, :meth:`MotionController.begin` picks the objective and the constraints of Table 4.1
-(:mod:`core.actions`), sets up the region of interest once (eqs. 4.13-4.15 and their square
+(:mod:`core.control.actions`), sets up the region of interest once (eqs. 4.13-4.15 and their square
 analogue) and builds one persistent QP with a fixed number of rows. Every 5 ms control period,
 :meth:`MotionController.step` reads the current joint angles and :class:`WorldState`, refreshes the
 targets and constraint geometry, fills the QP rows and solves for the joint velocities:
@@ -13,17 +13,17 @@ Stop criteria (Table 6.3): ``converged`` once the task error norm is at or below
 below the stability threshold for 100 consecutive steps without converging (a local minimum), or
 after ``max_steps``. ``infeasible`` / ``solver_error`` report a failed QP with the reason.
 
-Two additions to the thesis's controller (ours, both in :class:`~core.params.ControllerParams`):
+Two additions to the thesis's controller (ours, both in :class:`~core.control.params.ControllerParams`):
 the commanded joint velocity may change by at most ``max_acceleration * T`` per period (dropped for
 a step in which it would make the QP infeasible), so a servoed arm can follow the command while it
 rides a constraint boundary — without it the MuJoCo arm overshot the line-cone and point-cone
 boundaries by up to 3 mrad / 2 mm; and the relaxed region of interest is centred for the held
-*object* (see :meth:`core.landing.LandingPlanner.grasp_offset`).
+*object* (see :meth:`core.control.landing.LandingPlanner.grasp_offset`).
 
 The relaxed steps' geometry is set up beside it, by one of each owned by the controller and called
 from :meth:`~MotionController.begin` and when the world moves (a step calls only the held object's
-offset, bound once): :class:`core.regions_of_interest.RegionsOfInterest` (regions of interest,
-planes, objectives, where a carry heads) and :class:`core.landing.LandingPlanner` (the held object
+offset, bound once): :class:`core.control.regions_of_interest.RegionsOfInterest` (regions of interest,
+planes, objectives, where a carry heads) and :class:`core.control.landing.LandingPlanner` (the held object
 among the resting ones: its guard, the free disk it lands in, the yaw it lands with).
 """
 
@@ -33,9 +33,9 @@ import math
 
 import numpy as np
 
-from core import actions as A
-from core.actions import TABLE_4_1, ActionSpec, WorldState, pose_target
-from core.constraints import (
+from core.control import actions as A
+from core.control.actions import TABLE_4_1, ActionSpec, WorldState, pose_target
+from core.control.constraints import (
     INF,
     ApproachCone,
     CentreLine,
@@ -48,15 +48,15 @@ from core.constraints import (
     PointCone,
     RobotAxisCylinder,
 )
-from core.control_errors import ControlError, RegionFull
-from core.geometry import ConeTrunk, PyramidTrunk
-from core.landing import LandingPlanner
-from core.objectives import PoseObjective
-from core.params import ConstraintParams, ControllerParams
-from core.qp import ControlQP
-from core.regions_of_interest import FREE_SPACE, RegionsOfInterest
-from core.robot import Jaco, pointing_down
-from core.step_result import STATUSES, SignedDistances, StepResult  # noqa: F401 (STATUSES: re-exported)
+from core.control.errors import ControlError, RegionFull
+from core.control.geometry import ConeTrunk, PyramidTrunk
+from core.control.landing import LandingPlanner
+from core.control.objectives import PoseObjective
+from core.control.params import ConstraintParams, ControllerParams
+from core.control.qp import ControlQP
+from core.control.regions_of_interest import FREE_SPACE, RegionsOfInterest
+from core.control.step_result import STATUSES, SignedDistances, StepResult  # noqa: F401 (STATUSES: re-exported)
+from core.robots import Jaco, pointing_down
 from core.steps import ActionKind, ExecutedAction
 
 __all__ = ["MotionController", "StepResult", "WorldState", "ControlError", "RegionFull"]
@@ -92,9 +92,9 @@ class MotionController:
         self._qdot_prev = np.zeros(6)  # last commanded joint velocity, kept across actions
         self._cylinder_poses = self._guard_poses = None  # the object poses last read (bytes), _refresh
         self.landing = LandingPlanner(scene, self.cp)
-        """The held object among the resting ones: its guard, where it lands (:mod:`core.landing`)."""
+        """The held object among the resting ones: its guard, where it lands (:mod:`core.control.landing`)."""
         self.regions = RegionsOfInterest(scene, self.robot, self.cp, self.params, self.landing)
-        """The relaxed steps' regions of interest and planes (:mod:`core.regions_of_interest`)."""
+        """The relaxed steps' regions of interest and planes (:mod:`core.control.regions_of_interest`)."""
         self._held_offset = self.landing.held_offset  # bound once: _refresh calls it every step of a carry
 
     # ---- set-up --------------------------------------------------------------------------------
@@ -103,7 +103,7 @@ class MotionController:
         """Set up ``action`` from joint angles ``q`` and the world: objective, constraints, region, QP.
 
         ``then`` is the action that follows (if any): a relaxed hold at level ``all`` heads for the
-        region above the place ``then`` goes down into (:data:`core.actions.REGION_AHEAD`).
+        region above the place ``then`` goes down into (:data:`core.control.actions.REGION_AHEAD`).
         """
         spec = TABLE_4_1[action.kind].at(self.params.relax)
         self._check(action, world)
@@ -199,7 +199,7 @@ class MotionController:
         self._step_reads = (self.params, self.objective, self._regularise, self._gain, rows, self._twist)
 
     def _pose_target(self, world: WorldState, ee) -> tuple[np.ndarray, np.ndarray]:
-        """Table 4.1's pose target (:func:`core.actions.pose_target`), turned to the landing yaw when
+        """Table 4.1's pose target (:func:`core.control.actions.pose_target`), turned to the landing yaw when
         the row says so (:attr:`ActionSpec.turn_for_landing`)."""
         act = self.action
         position, rotation = pose_target(act.kind, act.object, act.location, world, self.scene, ee, self._start)
@@ -420,6 +420,6 @@ class MotionController:
 
 
 def _copy_ee(ee):
-    from core.robot import EndEffector
+    from core.robots import EndEffector
 
     return EndEffector(ee.position.copy(), ee.rotation.copy(), ee.jacobian.copy())

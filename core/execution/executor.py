@@ -1,8 +1,8 @@
 """Executing a plan's actions in closed loop on the MuJoCo world (thesis §3.5, Fig. 3.5, Table 4.1).
 
 Every 5 ms control period (Table 6.3) the :class:`Executor` reads the simulated joint angles and the
-*current* object poses and region centres into a :class:`~core.actions.WorldState`, runs one step of
-the :class:`~core.controller.MotionController` and feeds the resulting joint velocities to the arm
+*current* object poses and region centres into a :class:`~core.control.actions.WorldState`, runs one step of
+the :class:`~core.control.controller.MotionController` and feeds the resulting joint velocities to the arm
 servos (``q_ref += qdot dt``). Because every step reads the world afresh, an object or a region that
 moves (dragged in the viewer, nudged by a test) is followed at once: the scene is reactive (§7.2).
 
@@ -23,7 +23,7 @@ object. A run stops at the first failure with a :class:`Failure` that names the 
 The executor is steppable: :meth:`Executor.step` advances one control period and returns a
 :class:`StepReport` (``running``, ``action_done``, ``done`` or ``failed``), so a viewer can run it in a
 background thread with pause, single actions and speed control; :meth:`run_action` and :meth:`run`
-loop over it. Every step appends a sample to the :class:`~core.trace.Trace` and hands it to the
+loop over it. Every step appends a sample to the :class:`~core.execution.trace.Trace` and hands it to the
 ``on_sample`` callback.
 """
 
@@ -36,14 +36,19 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from core.actions import TABLE_4_1, WorldState
-from core.controller import ControlError, MotionController, RegionFull, StepResult
-from core.geometry import PyramidTrunk
-from core.robot import DOWN, Jaco
+from core.control.actions import TABLE_4_1, WorldState
+from core.control.controller import (
+    ControlError,
+    MotionController,
+    RegionFull,
+    StepResult,
+)
+from core.control.geometry import PyramidTrunk
+from core.execution.trace import Trace
+from core.robots import DOWN, Jaco
 from core.scene import INTER, Scene
 from core.sim.world import SimWorld
 from core.steps import ActionKind, ExecutedAction
-from core.trace import Trace
 
 FAILURE_REASONS = {
     "stalled": "stalled before the target (a local minimum)",
@@ -76,7 +81,7 @@ class ExecutionConfig:
     """Time given to the fingers to close on the object."""
     release_seconds: float = 0.4
     """Time given to the fingers to open (at most, for a place that ends on release:
-    :attr:`core.actions.ActionSpec.ends_on_release`)."""
+    :attr:`core.control.actions.ActionSpec.ends_on_release`)."""
     release_opening: float = 0.1
     """How close (rad) to fully open both finger joints must be for a place that ends on release
     (the pads let go of the cuboid within about 20 ms; from holding it, 0.6 rad closed, they reach
@@ -151,7 +156,7 @@ class ExecutionResult:
     final_objects: dict = field(default_factory=dict)
     regions: dict = field(default_factory=dict)
     replans: list = field(default_factory=list)
-    """Replans of the task loop (:class:`core.taskloop.TaskLoop`); empty for a plain executor."""
+    """Replans of the task loop (:class:`core.execution.taskloop.TaskLoop`); empty for a plain executor."""
     observed: list = field(default_factory=list)
     """Observed placements at the start and at each change (task loop)."""
 
@@ -262,7 +267,7 @@ class Executor:
 
     @classmethod
     def from_plan(cls, scene: Scene, plan, **kw) -> "Executor":
-        """An executor for ``plan.actions`` of a :class:`core.planner.Plan`."""
+        """An executor for ``plan.actions`` of a :class:`core.planning.planner.Plan`."""
         return cls(scene, plan.actions, **kw)
 
     # ---- state -----------------------------------------------------------------------------------

@@ -1,16 +1,16 @@
 """The geometry of a relaxed step (thesis §5.4, eqs. 4.13-4.15, Table 4.1's relaxed column): its
 region of interest, the plane it goes to, and where a carry heads.
 
-:class:`RegionsOfInterest` sets a relaxed step up for the motion controller (:mod:`core.controller`),
+:class:`RegionsOfInterest` sets a relaxed step up for the motion controller (:mod:`core.control.controller`),
 once per action (:meth:`~RegionsOfInterest.begin`) and again when the region it goes to moves:
 
 * the plane a relaxed step goes to or crosses (:meth:`~RegionsOfInterest.plane`,
-  :func:`core.actions.relaxed_plane`);
+  :func:`core.control.actions.relaxed_plane`);
 * its region of interest and constraints (:meth:`~RegionsOfInterest.region`): the *lift cone* of a
   crossing step, the trunk whose disk lies *ahead* above the next relaxed hold's destination
   (:meth:`~RegionsOfInterest.ahead`), or the relaxed hold's trunk over its target region (shifted
   for the held object's measured offset, ours), with the narrow cone over the free disk it lands in
-  when the region holds objects (:class:`core.landing.LandingPlanner`, issue 9);
+  when the region holds objects (:class:`core.control.landing.LandingPlanner`, issue 9);
 * whether a hold can head for the disk ahead at all: not when the straight way there passes the
   robot-axis cylinder W(l_z), a local minimum (:meth:`~RegionsOfInterest.clear_of_axis`);
 * its objective (:meth:`~RegionsOfInterest.objective`): the distance to that plane (eq. 4.24),
@@ -25,15 +25,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core import actions as A
-from core.actions import TABLE_4_1, ActionSpec, WorldState, pose_target, relaxed_plane
-from core.constraints import PointCone, pyramid_planes
-from core.geometry import ConeTrunk, Plane, PyramidTrunk
-from core.landing import LandingPlanner
-from core.objectives import PlaneDistanceObjective, PoseObjective
-from core.packing import FreeSpot
-from core.params import ConstraintParams, ControllerParams
-from core.robot import Jaco, pointing_down
+from core.control import actions as A
+from core.control.actions import (
+    TABLE_4_1,
+    ActionSpec,
+    WorldState,
+    pose_target,
+    relaxed_plane,
+)
+from core.control.constraints import PointCone, pyramid_planes
+from core.control.geometry import ConeTrunk, Plane, PyramidTrunk
+from core.control.landing import LandingPlanner
+from core.control.objectives import PlaneDistanceObjective, PoseObjective
+from core.control.params import ConstraintParams, ControllerParams
+from core.robots import Jaco, pointing_down
+from core.scene.packing import FreeSpot
 from core.steps import ActionKind, ExecutedAction
 
 __all__ = ["RegionsOfInterest", "RelaxedRegion", "FREE_SPACE"]
@@ -68,14 +74,14 @@ class RegionsOfInterest:
         self.action, self.spec, self.then, self.later, self.start = action, spec, then, later, start
 
     def plane(self, world: WorldState, ee):
-        """The plane the relaxed step goes to or crosses (:func:`core.actions.relaxed_plane`)."""
+        """The plane the relaxed step goes to or crosses (:func:`core.control.actions.relaxed_plane`)."""
         low = self.spec.relaxation.plane == A.PLANE_CARRY and self.landing.lands_whole(self.then, world)
         return relaxed_plane(self.spec.relaxation, self.action, world, self.scene, ee, self.start, self.cp, low)
 
     def region(self, ee, world: WorldState, previous: PyramidTrunk | ConeTrunk | None = None) -> RelaxedRegion:
         """The region of interest of a relaxed step (§5.4), set up from ``ee`` (eqs. 4.13-4.15), and its
         constraints: the region's own trunk, and for a relaxed hold into a region that holds objects
-        also the cone trunk over the free disk it lands in (:meth:`core.landing.LandingPlanner.spot`).
+        also the cone trunk over the free disk it lands in (:meth:`core.control.landing.LandingPlanner.spot`).
         ``previous``: the step's region of interest so far (a hold ahead keeps its disk when the way
         there comes to pass the robot axis)."""
         plane = self.plane(world, ee)
@@ -123,7 +129,7 @@ class RegionsOfInterest:
     def ahead(self, ee, world: WorldState, then: ExecutedAction | None = None) -> tuple[np.ndarray, float] | None:
         """Centre and radius of the disk a relaxed hold heads for: above the place the next relaxed hold
         (``then``, by default the action after this) goes down into (the region's target disk, or the
-        free disk of :meth:`core.landing.LandingPlanner.spot` when the region holds objects). An empty
+        free disk of :meth:`core.control.landing.LandingPlanner.spot` when the region holds objects). An empty
         region's disk is widened by ``ahead_lean`` times the height the relaxed hold goes down, so the
         hold ends that much short of the destination and the relaxed hold covers the rest on its way
         down (its trunk, eqs. 4.13-4.15, leans at about ``ahead_lean``) while the base joint still
@@ -198,7 +204,7 @@ class RegionsOfInterest:
         """Where a crossing step heads (ours): the position the step after it goes to, so the base joint
         starts turning while the arm still rises. Before a pre-move its pose target above the next
         object; before a hold the disk that hold heads for (:meth:`ahead`) at the plane it carries at
-        (:func:`core.actions.carry_height` into an empty region, else the height of ``inter``), or
+        (:func:`core.control.actions.carry_height` into an empty region, else the height of ``inter``), or
         ``inter`` itself; otherwise the exact step's pose."""
         then, scene = self.then, self.scene
         if then is not None and then.kind is ActionKind.PRE_MOVE and then.object in world.objects:

@@ -2,7 +2,7 @@
 
 A region of capacity N holds up to N cuboids. The controller guards the held object against every
 resting one with a vertical cylinder of radius ``r_held + r_j + margin`` around the resting object's
-centre line, evaluated at the held object's centre (:class:`core.constraints.HeldObjectGuard`; r is
+centre line, evaluated at the held object's centre (:class:`core.control.constraints.HeldObjectGuard`; r is
 the half-diagonal l sqrt(2)/2 of a cuboid's footprint, the radius of the disk that holds it at any
 yaw). Two centres at least that far apart can never make the footprints touch, whatever their yaws.
 
@@ -136,3 +136,32 @@ def initial_layout(scene, shape: str | None = None, margin: float = 0.01, landin
             raise ValueError(f"location {loc.name!r}: {len(names)} objects of side {l} do not fit in its region")
         out.update(zip(names, placed))
     return out
+
+
+# ---- shared regions: packing bounds and overlap (§7.2) ------------------------------------------
+
+_CIRCLE_PACKING = (1.0, 2.0, 2.1547, 2.4142, 2.7013, 3.0, 3.0, 3.3048, 3.6131, 3.8130)
+"""Smallest radius ratio R/rho holding n = 1..10 equal disks of radius rho (known optimal packings)."""
+
+
+def square_fit(side: float, size: float) -> int:
+    """How many cuboids of side ``size`` surely fit in a square region of side ``side``, whatever
+    their yaw: each needs a disk of radius rho = size*sqrt(2)/2 (its half-diagonal); centres on a
+    grid of pitch 2*rho within the square shrunk by rho give k*k of them, k = floor((side - 2 rho) /
+    (2 rho)) + 1. A safe bound (a denser packing may exist), the one the validation uses."""
+    d = size * math.sqrt(2.0)
+    if side < d:
+        return 0
+    k = int(math.floor((side - d) / d + 1e-9)) + 1
+    return k * k
+
+
+def circle_fit(radius: float, size: float) -> int:
+    """How many cuboids of side ``size`` surely fit in a circular region of radius ``radius``: equal
+    disks of radius rho = size*sqrt(2)/2 in a circle, by the known optimal packings for n <= 10
+    (R >= ratio(n) * rho), and the square grid bound beyond."""
+    rho = size * math.sqrt(2.0) / 2.0
+    n = sum(1 for ratio in _CIRCLE_PACKING if radius >= ratio * rho - 1e-9)
+    if n == len(_CIRCLE_PACKING):
+        n = max(n, square_fit(radius * math.sqrt(2.0), size))
+    return n

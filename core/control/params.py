@@ -78,7 +78,7 @@ class ConstraintParams:
     guard_margin: float = 0.01
     guard_slope: float = 0.5
     guard_eta: float = 5.0
-    # radius (m) of the free disk a relaxed hold into an occupied region lands in (ours, core.packing)
+    # radius (m) of the free disk a relaxed hold into an occupied region lands in (ours, core.scene.packing)
     landing_radius: float = 0.01
 
 

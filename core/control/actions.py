@@ -75,10 +75,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from core.geometry import Plane
-from core.packing import initial_layout
-from core.params import ConstraintParams
-from core.robot import EndEffector, pointing_down
+from core.control.geometry import Plane
+from core.control.params import ConstraintParams
+from core.robots import EndEffector, pointing_down
+from core.scene.packing import initial_layout
 from core.steps import ActionKind
 
 # constraint families (rows of Table 4.1)
@@ -192,7 +192,7 @@ approached object's cylinder (the end-effector must enter it) and the post-place
 one (it starts inside it); the region family is the four planes W(pi_4..7) for the relaxed hold into
 a square region and the point-cone W(l_cone^point) for a circular one and for every other relaxed
 step (a lift cone or a cone trunk). The three actions that carry an object also guard it
-(W(c_j^held), :class:`core.constraints.HeldObjectGuard`, ours): the resting objects become
+(W(c_j^held), :class:`core.control.constraints.HeldObjectGuard`, ours): the resting objects become
 cylinders on the held object's centre, so it neither knocks over an object beside its way nor lands
 on one in a region that holds several."""
 
@@ -222,7 +222,7 @@ class WorldState:
         half = scene.object_size / 2.0
         shared = dataclasses.replace(scene, objects=tuple(dataclasses.replace(o, initial=placement[o.name])
                                                           for o in scene.objects if o.name in placement))
-        layout = initial_layout(shared)  # several objects in one location stand apart (core.packing)
+        layout = initial_layout(shared)  # several objects in one location stand apart (core.scene.packing)
         objects = {}
         for name, loc in placement.items():
             T = np.eye(4)

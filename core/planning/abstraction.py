@@ -14,7 +14,7 @@ adjacent to ``inter`` like every location: it can be grasped from there, never p
 abstraction has such a location only for the objects that are loose when it is built.
 
 This module is the plain, readable definition: the exhaustive reference search and the plan
-validation use it. The fast search in :mod:`core.product` implements the same graph on integers.
+validation use it. The fast search in :mod:`core.planning.product` implements the same graph on integers.
 """
 
 from __future__ import annotations

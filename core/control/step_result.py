@@ -1,4 +1,4 @@
-"""What one control step of :class:`core.controller.MotionController` returns (re-exported by :mod:`core.controller`).
+"""What one control step of :class:`core.control.controller.MotionController` returns (re-exported by :mod:`core.control.controller`).
 
 :class:`StepResult`: the joint velocities, the status (Table 6.3's stop criteria: :data:`STATUSES`),
 the task error norm and the signed distances of the step's constraints (:class:`SignedDistances`,

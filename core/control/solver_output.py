@@ -2,7 +2,7 @@
 
 OSQP 1.x writes "Polishing not needed - no active set detected at optimal point" to Python's
 ``sys.stdout`` whenever a polished solve finds no active constraint, whatever ``verbose`` says
-(osqp/osqp#785). :class:`core.qp.ControlQP` polishes only after a solve with an active set, which
+(osqp/osqp#785). :class:`core.control.qp.ControlQP` polishes only after a solve with an active set, which
 avoids most of these lines but not all (OSQP guesses the active set on its own scaled data).
 :func:`without_solver_chatter` puts a :class:`ChatterFilter` in front of ``sys.stdout`` that passes
 every line on except the solver's chatter.
