@@ -42,7 +42,7 @@ def wait_for(pred, timeout=30.0, what="condition", studio=None):
     deadline = time.monotonic() + timeout  # a wait, not a speed check
     while True:
         if studio is not None:
-            studio.pump()
+            studio.run_tab.pump()
         if pred():
             return
         if time.monotonic() > deadline:
@@ -58,7 +58,7 @@ def plan(studio: Studio, formula: str) -> None:
 
 
 def test_plan_task_1_shows_plan_automaton_and_stats(studio):
-    studio.choose_preset("Task 1")
+    studio.task_tab.choose_preset("Task 1")
     assert studio.ui.formula.value == THESIS_TASKS[0].formula
     plan(studio, studio.ui.formula.value)
     assert studio.machine.phase is Phase.READY
@@ -75,7 +75,7 @@ def test_plan_task_1_shows_plan_automaton_and_stats(studio):
     assert all(s not in a.goal for s in states[:-1])  # the shortest plan is accepted only at its end
     # the pruned view draws the other automaton, without the run
     studio.ui.show_pruned.value = True
-    studio._draw_automaton()
+    studio.task_tab.draw_automaton()
     assert "pruned automaton" in studio.ui.automaton.content
 
 
@@ -107,7 +107,7 @@ def test_no_plan_and_cancelled_outcomes(studio):
     result = PlanResult(THESIS_TASKS[3].formula, "cancelled", automaton, None, "cancelled after 512 explored nodes")
     studio.machine.fire(Event.PLAN)
     assert studio.machine.phase is Phase.PLANNING
-    studio._planning_done(PlanningOutcome(THESIS_TASKS[3].formula, result=result))
+    studio.task_tab.planning_done(PlanningOutcome(THESIS_TASKS[3].formula, result=result))
     assert studio.machine.phase is Phase.IDLE
     assert "cancelled" in studio.ui.task_error.content
 
@@ -117,9 +117,9 @@ def test_buttons_pressed_out_of_order_are_refused_in_the_page(studio):
                          ("cancel", "no planning")]:
         studio.commands[name]()  # never raises
         assert phrase in studio.ui.run_status.content
-    studio.set_speed("8×")
+    studio.run_tab.set_speed("8×")
     with pytest.raises(Exception, match="speed"):
-        studio.set_speed("warp")
+        studio.run_tab.set_speed("warp")
     assert studio.machine.phase is Phase.IDLE
 
 
@@ -137,7 +137,7 @@ def test_step_run_drag_and_reset(studio):
     gizmo = studio.handles.region_gizmos[transfer.dst]
     target = studio.region_centres[transfer.dst] + np.array([0.03, 0.0, 0.0])
     gizmo.position = tuple(target + REGION_HANDLE_OFFSET)
-    studio.drag_region(transfer.dst, viser.TransformControlsEvent(None, None, gizmo, "end"))
+    studio.dragging.drag_region(transfer.dst, viser.TransformControlsEvent(None, None, gizmo, "end"))
     assert np.allclose(studio.live.runner.executor.world.region_centers[transfer.dst][:2], target[:2])
 
     # step up to the relaxed hold, then run it slowly: its region of interest is drawn, the plots fill
@@ -145,7 +145,7 @@ def test_step_run_drag_and_reset(studio):
     while studio.live.snapshot().action_index < relaxed:
         studio.commands["step"]()
         wait_for(lambda: studio.machine.phase is Phase.PAUSED, what="one action", studio=studio)
-    studio.set_speed("0.25×")
+    studio.run_tab.set_speed("0.25×")
     studio.commands["run"]()
     assert studio.machine.phase is Phase.RUNNING
     wait_for(lambda: studio.live.snapshot().region_of_interest is not None, 30, "the relaxed hold")
@@ -192,7 +192,7 @@ def test_a_formula_that_already_holds_counts_no_transfer(studio):
 
 def test_region_shape_switch_and_replan_from_current_state(studio):
     plan(studio, THESIS_TASKS[0].formula)
-    studio.set_region_shape("circle")
+    studio.run_tab.set_region_shape("circle")
     assert studio.scene.region_shape == "circle"
     assert type(studio.handles.regions["heat"]).__name__ == "CylinderHandle"
     assert studio.machine.phase is Phase.READY
@@ -200,7 +200,7 @@ def test_region_shape_switch_and_replan_from_current_state(studio):
     cool = studio.region_centres["cool"]
     gizmo = studio.handles.object_gizmos["meat"]
     gizmo.position = (cool[0] + 0.01, cool[1], 0.04)
-    studio.drag_object("meat", viser.TransformControlsEvent(None, None, gizmo, "end"))
+    studio.dragging.drag_object("meat", viser.TransformControlsEvent(None, None, gizmo, "end"))
     studio.commands["replan"]()
     studio.planning.wait(30)
     wait_for(lambda: studio.machine.phase is not Phase.PLANNING)
@@ -262,14 +262,14 @@ def test_hostile_values_from_a_page_are_refused(studio):
     gizmo = studio.handles.object_gizmos["pen"]
     before = np.array(studio.handles.objects["pen"].position)
     gizmo.position = (np.nan, 0.0, 0.04)
-    studio._guard(studio.drag_object)("pen", viser.TransformControlsEvent(None, None, gizmo, "update"))
+    studio._guard(studio.dragging.drag_object)("pen", viser.TransformControlsEvent(None, None, gizmo, "update"))
     assert "not finite" in studio.ui.run_status.content
     assert np.allclose(studio.handles.objects["pen"].position, before)
-    studio._guard(studio.set_region_shape)("hexagon")
+    studio._guard(studio.run_tab.set_region_shape)("hexagon")
     assert "regions must be one of" in studio.ui.run_status.content and studio.scene.region_shape == "square"
     # a drag far off the table is clamped onto it
     gizmo.position = (40.0, -40.0, 0.04)
-    studio.drag_object("pen", viser.TransformControlsEvent(None, None, gizmo, "end"))
+    studio.dragging.drag_object("pen", viser.TransformControlsEvent(None, None, gizmo, "end"))
     x, y, _ = studio.handles.objects["pen"].position
     t, half = studio.scene.table, studio.scene.object_size / 2
     assert abs(x - (t.center[0] + t.size[0] / 2 - half)) < 1e-6 and abs(y - (t.center[1] - t.size[1] / 2 + half)) < 1e-6
@@ -288,7 +288,7 @@ def test_dragging_an_object_mid_run_is_a_person_the_run_replans_and_succeeds(stu
     gizmo = studio.handles.object_gizmos[obj]
     here = np.asarray(studio.live.snapshot().objects[obj][0])
     gizmo.position = tuple(here + [0.0, -0.2 if here[1] > 0 else 0.2, 0.0])
-    studio.drag_object(obj, viser.TransformControlsEvent(None, None, gizmo, "end"))
+    studio.dragging.drag_object(obj, viser.TransformControlsEvent(None, None, gizmo, "end"))
     studio.commands["run"]()
     wait_for(lambda: studio.machine.phase in (Phase.SUCCEEDED, Phase.FAILED), 240, "the end of the run", studio=studio)
     loop = studio.live.runner.executor
@@ -305,7 +305,7 @@ def test_a_failed_run_names_the_reason_and_allows_reset(studio):
     gizmo = studio.handles.object_gizmos["meat"]
     heat = studio.live.runner.executor.world.region_centers["heat"]
     gizmo.position = (float(heat[0]), float(heat[1]), float(np.asarray(studio.live.snapshot().objects["meat"][0])[2]))
-    studio.drag_object("meat", viser.TransformControlsEvent(None, None, gizmo, "end"))
+    studio.dragging.drag_object("meat", viser.TransformControlsEvent(None, None, gizmo, "end"))
     studio.commands["run"]()
     wait_for(lambda: studio.machine.phase is Phase.FAILED, 60, "the failure", studio=studio)
     status = studio.ui.run_status.content
@@ -327,7 +327,7 @@ def test_detailed_look_toggle_switches_materials_and_grid(studio):
     studio.ui.detailed_look.value = True
     studio.set_detailed_look(True)
     assert all(m.material == "standard" for m in meshes) and h.grid.visible
-    studio.set_region_shape("circle")
+    studio.run_tab.set_region_shape("circle")
     assert all(r.material == "standard" for r in h.regions.values())
     studio.ui.detailed_look.value = False
     studio.set_detailed_look(False)
@@ -346,7 +346,7 @@ def test_the_relax_level_is_a_choice_and_relaxed_steps_draw_their_region(studio)
         studio.commands["step"]()
         wait_for(lambda: studio.machine.phase is Phase.PAUSED, what="one action", studio=studio)
     assert studio.live.runner.executor.controller.params.relax == "all"
-    studio.set_speed("0.25×")
+    studio.run_tab.set_speed("0.25×")
     studio.commands["run"]()
     wait_for(lambda: studio.live.snapshot().region_of_interest is not None, 30, "the relaxed post-grasp hold")
     studio.tick()
@@ -386,7 +386,7 @@ def test_regions_that_hold_several_objects_show_their_fill(server):
         assert labels["box"].text == "box 0/3" and labels["bowl"].text == "bowl 0/2"
         assert labels["shelf1"].text == "shelf1 (shelf)"
         # a person puts the pen into the box: the label counts it
-        studio.move_by_hand("pen", "box")
+        studio.run_tab.move_by_hand("pen", "box")
         studio.tick()
         assert labels["box"].text == "box 1/3"
     finally:
@@ -397,13 +397,13 @@ def test_a_drag_before_the_run_changes_the_start_state_and_plan_plans_from_it(st
     """An object dragged out of every region before the run lies loose: Plan picks it from there."""
     gizmo = studio.handles.object_gizmos["salad"]
     gizmo.position = (0.36, 0.02, 0.04)
-    studio.drag_object("salad", viser.TransformControlsEvent(None, None, gizmo, "end"))
+    studio.dragging.drag_object("salad", viser.TransformControlsEvent(None, None, gizmo, "end"))
     plan(studio, "F salad.pers")
     assert [str(t) for t in studio.plan.transfers][0].startswith("move the salad from loose:salad to pers")
     # a region over its capacity is refused with the reason
     gizmo = studio.handles.object_gizmos["meat"]
     c = studio.region_centres["pers1"]
     gizmo.position = (float(c[0]), float(c[1]), 0.04)
-    studio.drag_object("meat", viser.TransformControlsEvent(None, None, gizmo, "end"))
+    studio.dragging.drag_object("meat", viser.TransformControlsEvent(None, None, gizmo, "end"))
     studio.commands["plan"]()
     assert "which holds 1" in studio.ui.run_status.content

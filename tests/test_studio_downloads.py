@@ -17,7 +17,7 @@ from studio.run_state import Phase
 
 
 def test_downloads_before_a_plan_are_refused_in_the_page(studio):
-    send = studio._guard(studio.send_download)  # what the buttons call
+    send = studio._guard(studio.run_tab.send_download)  # what the buttons call
     for kind in ("plan", "hoa", "svg", "trace", "report"):
         send(kind, None)
         assert "press Plan" in studio.ui.run_status.content or "press Run" in studio.ui.run_status.content
@@ -26,27 +26,27 @@ def test_downloads_before_a_plan_are_refused_in_the_page(studio):
 def test_each_download_parses(studio, tmp_path):
     formula = THESIS_TASKS[0].formula
     plan(studio, formula)
-    got = json.loads(studio.download("plan").content)
+    got = json.loads(studio.run_tab.download("plan").content)
     assert got == json.loads(json.dumps(studio.outcome.result.to_json())) and got["formula"] == formula
 
-    hoa = studio.download("hoa")
+    hoa = studio.run_tab.download("hoa")
     assert hoa.filename.endswith(".hoa")
     path = tmp_path / hoa.filename
     path.write_bytes(hoa.content)
     aut = spot.automaton(str(path))
     assert aut.num_states() == 3 and spot.are_equivalent(aut, spot.formula(formula))
 
-    svg = ET.fromstring(studio.download("svg").content)
+    svg = ET.fromstring(studio.run_tab.download("svg").content)
     assert svg.tag.endswith("svg") and svg.get("data-states") == "3"
 
     studio.commands["step"]()  # one action (the pre-move) recorded
     wait_for(lambda: studio.machine.phase is Phase.PAUSED, timeout=60, what="one action", studio=studio)
-    trace_file = studio.download("trace")
+    trace_file = studio.run_tab.download("trace")
     (tmp_path / trace_file.filename).write_bytes(trace_file.content)
     trace = Trace.load(tmp_path / trace_file.filename)
     assert len(trace) > 10 and trace.meta["formula"] == formula and trace.meta["scene"] == "assistive"
 
-    report = studio.download("report")
+    report = studio.run_tab.download("report")
     with zipfile.ZipFile(io.BytesIO(report.content)) as z:
         names = z.namelist()
         assert names and all(n.endswith(".png") for n in names)
@@ -55,4 +55,4 @@ def test_each_download_parses(studio, tmp_path):
             assert img.shape[0] > 100 and img.shape[1] > 100
     # the trace stays downloadable once Reset has closed the run
     studio.commands["reset"]()
-    assert studio.download("trace").content == trace_file.content
+    assert studio.run_tab.download("trace").content == trace_file.content

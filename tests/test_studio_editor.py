@@ -144,11 +144,11 @@ def test_out_of_reach_location_is_marked_before_planning(studio):
 
 
 def test_editing_the_formula_makes_the_choice_custom(studio):
-    studio.choose_preset("Task 2")
+    studio.task_tab.choose_preset("Task 2")
     studio.ui.preset.value = "Task 2"
-    studio.formula_edited(studio.ui.formula.value)  # unchanged: still the preset
+    studio.task_tab.formula_edited(studio.ui.formula.value)  # unchanged: still the preset
     assert studio.ui.preset.value == "Task 2"
-    studio.formula_edited(studio.ui.formula.value + " & F pen.pen")
+    studio.task_tab.formula_edited(studio.ui.formula.value + " & F pen.pen")
     assert studio.ui.preset.value == CUSTOM and "Type a co-safe" in studio.ui.sentence.content
 
 
