@@ -95,7 +95,7 @@ class Studio:
         self._reports: deque[tuple[LiveRun | None, StepReport]] = deque()
 
         self._positions_from_scene()
-        self.draft = SceneDraft(scene.data)
+        self.draft = SceneDraft(scene.data, text=scene.text)
         """The scene file's data the page edits (studio.editor); ``self.scene`` is its validated scene."""
         self.reach_view = ReachView(server.scene)
 

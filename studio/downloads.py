@@ -39,10 +39,11 @@ def safe_stem(name: str) -> str:
     return stem or "scene"
 
 
-def scene_download(data: dict, name: str) -> Download:
+def scene_download(data: dict, name: str, base: str = "") -> Download:
+    """The scene file of the page; ``base``, the file it was opened from, keeps its comments."""
     header = ("Scene saved by the taskrelax studio. Open it with\n"
               f"  python -m studio --scene {safe_stem(name)}.toml\n  python -m core.plan --scene {safe_stem(name)}.toml FORMULA")
-    return Download(f"{safe_stem(name)}.toml", to_toml(data, header).encode())
+    return Download(f"{safe_stem(name)}.toml", to_toml(data, header, base=base).encode())
 
 
 def plan_download(result, stem: str) -> Download:

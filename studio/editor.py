@@ -66,8 +66,10 @@ def blank_data(scene: Scene) -> dict:
 class SceneDraft:
     """The scene being edited, as scene-file data; ``scene`` is its validated :class:`Scene`."""
 
-    def __init__(self, data: dict, source: str = SOURCE):
+    def __init__(self, data: dict, source: str = SOURCE, text: str = ""):
         self.source = source
+        self.text = text
+        """The file the draft was opened from: Save edits it (comments kept); '' for a new scene."""
         self.data = copy.deepcopy(data)
         self.scene = self._validate(self.data, "scene")
 

@@ -74,7 +74,7 @@ class SceneEdits:
             scene = load_scene(name)
         except SceneError as e:
             raise EditRefused("scene", str(e)) from None
-        self.studio.draft = SceneDraft(scene.data)
+        self.studio.draft = SceneDraft(scene.data, text=scene.text)
         self._show()
 
     def new_blank(self) -> None:
@@ -94,7 +94,7 @@ class SceneEdits:
             self.ui.say("scene", f"cannot save yet: {e}".replace("the saved scene: ", ""))
             return
         self.ui.say(None, "")
-        d = downloads.scene_download(data, self.studio.scene.name)
+        d = downloads.scene_download(data, self.studio.scene.name, base=self.studio.draft.text)
         (client or self.studio.server).send_file_download(d.filename, d.content, save_immediately=True)
 
     # ---- objects -----------------------------------------------------------------------------

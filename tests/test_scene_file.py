@@ -101,3 +101,25 @@ def test_blank_scene_only_when_asked():
         scene_from_dict({}, source="blank.toml")
     s = scene_from_dict({}, source="blank.toml", allow_empty=True)
     assert s.objects == () and s.locations == () and s.propositions == ()
+
+
+def test_a_saved_scene_keeps_the_files_comments_and_layout():
+    """tomlkit round-trips the file: every comment and unchanged line survives, the edit is made."""
+    scene = load_scene("assistive")
+    assert scene.text.startswith("# The assistive scene of the thesis")
+    unchanged = tomllib.loads(scene_toml(scene)) == scene_data(scene)
+    assert unchanged
+    data = scene_data(scene)
+    data["locations"]["heat"]["center"] = [-0.2, 0.364]
+    data["objects"]["cup"] = {"at": "cool", "colour": "#ffffff"}
+    del data["objects"]["pen"]["colour"]
+    text = to_toml(data, base=scene.text)
+    assert tomllib.loads(text) == data
+    comments = [line for line in scene.text.splitlines() if line.lstrip().startswith("#") or "  #" in line]
+    assert comments and all(c in text.splitlines() for c in comments if "heat" not in c)
+    assert "object_size = 0.08          # side l of every cuboid (§6.3.1)" in text
+    # the hand-written lines that did not change are there as written
+    kept = [line for line in scene.text.splitlines() if line.startswith(("shape", "square_side", "circle_radius"))]
+    assert kept and all(line in text.splitlines() for line in kept)
+    # without a base the same data gives a fresh file, read back equal
+    assert tomllib.loads(to_toml(data)) == data and "# The assistive scene" not in to_toml(data)

@@ -159,3 +159,24 @@ def test_opening_a_scene_file_from_the_page(studio):
     assert studio.scene.object_names == ("meat", "salad", "book", "pen")
     assert list(studio.ui.preset.options)[:4] == ["Task 1", "Task 2", "Task 3", "Task 4"]
     assert np.allclose(studio.handles.objects["meat"].position[:2], studio.scene.location("prep").center[:2])
+
+
+def test_a_scene_saved_from_the_page_keeps_the_files_comments(studio):
+    """Open a scene file, edit it in the page, Save: the download is that file with the edit, its
+    comments and unchanged lines as they were (tomlkit), and it loads back with the edit."""
+    studio.edits._edit(studio.edits.new_blank)
+    studio.editor.scene_file.value = "assistive"
+    studio.edits._edit(studio.edits.open_file)
+    ui, edits = studio.editor, studio.edits
+    ui.object.value = "pen"
+    ui.object_name.value, ui.object_colour.value, ui.object_at.value = "pen", "#123456", "pen"
+    edits._edit(edits.apply_object)
+    sent = []
+    studio.server.send_file_download = lambda name, content, **kw: sent.append((name, content))
+    edits.save(None)
+    text = sent[0][1].decode()
+    assert "object_size = 0.08          # side l of every cuboid (§6.3.1)" in text
+    assert "# World frame: origin at the robot base on the table top, z up, the person sits on the +x side." in text
+    assert tomllib.loads(text)["objects"]["pen"]["colour"] == "#123456"
+    back = scene_from_dict(tomllib.loads(text))
+    assert next(o for o in back.objects if o.name == "pen").colour == "#123456"

@@ -71,11 +71,12 @@ def load_scene(name_or_path: str | Path = "assistive", regions: str | None = Non
     ``check_task`` checks each preset's formula (the planning layer's :func:`core.planning.load_scene`
     passes the task parser; this layer knows no formulas)."""
     path = resolve_scene_path(name_or_path)
+    text = path.read_text()
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise SceneError(f"{path}: not valid TOML: {e}") from None
-    scene = scene_from_dict(data, source=str(path), check_task=check_task)
+    scene = dataclasses.replace(scene_from_dict(data, source=str(path), check_task=check_task), text=text)
     if regions is not None:
         scene = scene.with_regions(regions)
     return scene

@@ -128,6 +128,9 @@ class Scene:
     source: str = ""
     data: dict = field(default_factory=dict, repr=False, compare=False)
     """The parsed TOML the scene was built from (what :mod:`core.scene.writer` writes back)."""
+    text: str = field(default="", repr=False, compare=False)
+    """The TOML text the scene was read from ('' when built from data): the writer edits it, so a
+    saved scene keeps its file's comments and layout."""
     _loc_index: dict = field(default_factory=dict, repr=False, compare=False)
 
     # ---- names -------------------------------------------------------------------------------

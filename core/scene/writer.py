@@ -1,21 +1,22 @@
-"""Writing a scene back as a TOML file (``tomllib`` only reads): what the studio's **Save scene**
-downloads, and what ``python -m core.plan --scene FILE`` and ``python -m studio --scene FILE`` read.
+"""Writing a scene back as a TOML file with tomlkit: what the studio's **Save scene** downloads, and
+what ``python -m core.plan --scene FILE`` and ``python -m studio --scene FILE`` read.
 
 :func:`scene_data` is the scene's data as a scene file states it (the parsed TOML it was built from,
 with the region shape in force); :func:`to_toml` writes any such data: tables, arrays of tables
-(``[[seat]]``, ``[[tasks]]``), strings, numbers, booleans and lists of them.
+(``[[seat]]``, ``[[tasks]]``), strings, numbers, booleans and lists of them. Given the text of the
+file the data came from, it edits that file (tomlkit round-trips comments, key order and formatting),
+so a scene saved from the page keeps its file's comments.
 """
 
 from __future__ import annotations
 
 import copy
-import json
 import math
-import re
+
+import tomlkit
+import tomlkit.items
 
 from core.scene import SCENE_KEYS, Scene
-
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
 
 
 def scene_data(scene: Scene) -> dict:
@@ -26,62 +27,80 @@ def scene_data(scene: Scene) -> dict:
     return data
 
 
-def _key(k: str) -> str:
-    if not isinstance(k, str):
-        raise TypeError(f"TOML keys are strings, got {k!r}")
-    return k if _BARE_KEY.match(k) else json.dumps(k, ensure_ascii=False)
-
-
-def _value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            raise ValueError(f"a scene file holds finite numbers only, got {v!r}")
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)  # JSON's escapes are TOML basic-string escapes
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
+def _plain(v):
+    """``v`` as TOML-ready Python data: numpy values as lists and floats, non-finite numbers refused."""
+    if hasattr(v, "tolist") and not isinstance(v, (bool, int, float, str)):  # numpy scalars and arrays
+        v = v.tolist()
+    if isinstance(v, float) and not math.isfinite(v):
+        raise ValueError(f"a scene file holds finite numbers only, got {v!r}")
     if isinstance(v, dict):
-        return "{" + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + "}"
-    if hasattr(v, "tolist"):  # numpy scalars and arrays
-        return _value(v.tolist())
-    raise TypeError(f"cannot write {type(v).__name__} {v!r} to TOML")
+        for k in v:
+            if not isinstance(k, str):
+                raise TypeError(f"TOML keys are strings, got {k!r}")
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if v is None or not isinstance(v, (bool, int, float, str)):
+        raise TypeError(f"cannot write {type(v).__name__} {v!r} to TOML")
+    return v
 
 
 def _is_table_array(v) -> bool:
     return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
 
 
-def _emit(table: dict, path: tuple[str, ...], out: list[str]) -> None:
-    scalars = {k: v for k, v in table.items() if not isinstance(v, dict) and not _is_table_array(v)}
-    if path and (scalars or not table):
-        out.append(f"\n[{'.'.join(_key(p) for p in path)}]")
-    out.extend(f"{_key(k)} = {_value(v)}" for k, v in scalars.items())
-    for k, v in table.items():
-        if isinstance(v, dict):
-            _emit(v, (*path, k), out)
-    for k, v in table.items():
-        if _is_table_array(v):
-            for item in v:
-                out.append(f"\n[[{'.'.join(_key(p) for p in (*path, k))}]]")
-                out.extend(f"{_key(ik)} = {_value(iv)}" for ik, iv in item.items())
+def _merge(container, data: dict) -> None:
+    """Make the tomlkit ``container`` (a document or table) hold exactly ``data``, keeping every key
+    that did not change as it was written (its comments, formatting and place) and adding new ones
+    after the others."""
+    for k in [k for k in container if k not in data]:
+        del container[k]
+    for k, v in data.items():
+        old = container.get(k)
+        if isinstance(v, dict) and isinstance(old, dict) and not isinstance(old, tomlkit.items.InlineTable):
+            _merge(old, v)
+        elif old is None or _unwrapped(old) != v:
+            container[k] = _item(v)
 
 
-def to_toml(data: dict, header: str = "") -> str:
-    """TOML text of ``data`` (``tomllib.loads`` gives ``data`` back); ``header`` becomes comments."""
-    ordered = {k: data[k] for k in SCENE_KEYS if k in data} | {k: v for k, v in data.items() if k not in SCENE_KEYS}
-    out = [f"# {line}".rstrip() for line in header.splitlines()]
-    _emit(ordered, (), out)
-    return "\n".join(out).lstrip("\n") + "\n"
+def _unwrapped(item):
+    return item.unwrap() if hasattr(item, "unwrap") else item
+
+
+def _item(v):
+    if isinstance(v, dict):
+        table = tomlkit.table()
+        for k, x in v.items():
+            table[k] = _item(x)
+        return table
+    if _is_table_array(v):
+        aot = tomlkit.aot()
+        for x in v:
+            aot.append(_item(x))
+        return aot
+    return v
+
+
+def to_toml(data: dict, header: str = "", base: str = "") -> str:
+    """TOML text of ``data`` (``tomllib.loads`` gives ``data`` back), written with tomlkit.
+
+    ``base`` is the text of the file the data was read from: what did not change keeps its comments,
+    key order and formatting. ``header`` becomes comments at the top (unless ``base`` already starts
+    with them)."""
+    data = _plain(data)
+    doc = tomlkit.parse(base) if base else tomlkit.document()
+    ordered = data if base else ({k: data[k] for k in SCENE_KEYS if k in data} | data)
+    _merge(doc, ordered)
+    text = tomlkit.dumps(doc)
+    comments = "".join(f"# {line}".rstrip() + "\n" for line in header.splitlines())
+    if comments and not text.startswith(comments):
+        text = comments + ("\n" if base else "") + text
+    return text.lstrip("\n") if not comments else text
 
 
 def scene_toml(scene: Scene, header: str = "") -> str:
-    """The scene as a scene file."""
-    return to_toml(scene_data(scene), header)
+    """The scene as a scene file: the file it was read from, comments kept, with what changed."""
+    return to_toml(scene_data(scene), header, base=scene.text)
 
 
 def meaning(scene: Scene) -> dict:
