@@ -95,3 +95,15 @@ def test_console_scripts_answer_help(script):
         pytest.fail(f"{script} is not installed: pip install -e . installs it")
     out = subprocess.run([exe, "--help"], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0 and "usage" in out.stdout.lower(), out.stderr
+
+
+def test_the_short_public_face():
+    import core
+    from core import load_scene, plan_task
+    from core.planning.planner import plan_task as planner_plan_task
+
+    assert plan_task is planner_plan_task
+    result = plan_task(load_scene("assistive"), "F book.book")
+    assert result.status == "plan" and result.plan.transfers[0].object == "book"
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        core.nope  # noqa: B018

@@ -2,7 +2,7 @@
 replanning step, observed state -> new plan (:func:`core.planning.planner.plan_task` with ``placement``,
 ``held``, ``automaton_state`` and the run's automaton reused, as :class:`core.execution.taskloop.TaskLoop`
 calls it, after the run's first plan: a replan reuses that plan's heuristic when its relaxed graph
-holds the new start, see ``core.planning.product._cached_heuristic``).
+holds the new start, see ``core.planning.heuristic.cached_heuristic``).
 
 Two sets of observed states on the assistive scene: the disturbance cases of the task-loop tests
 (a person serves the salad first, takes back the placed book, takes the meat out of the gripper, puts
