@@ -4,8 +4,9 @@ Per thesis task 1-4: automaton size (and pruned size), explored search nodes, pl
 median planning time (automaton + product search, fresh each run) next to the thesis's figures;
 then the abstraction growth of §5.1: every region split into k in {1, 2, 4} locations of the same
 label, with the abstraction's node count and the planning time of task 1; then regions that hold
-several objects (:mod:`core.bench.shared_regions`). ``--reference`` also runs the exhaustive
-breadth-first search (slow: seconds) and prints its explored product nodes.
+several objects (:mod:`core.bench.shared_regions`); then planning at scale, N objects on generated
+tables (:mod:`core.bench.scale`; ``--scale-only`` runs that section alone). ``--reference`` also
+runs the exhaustive breadth-first search (slow: seconds) and prints its explored product nodes.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import statistics
 import sys
 import time
 
+from core.bench.scale import bench_scale, render_scale
 from core.bench.shared_regions import bench_shared, render_shared
 from core.planning import load_scene
 from core.planning.abstraction import Abstraction
@@ -89,10 +91,13 @@ def bench(runs: int = 7, reference: bool = False) -> dict:
             "seconds": statistics.median(secs),
             "no_heuristic": {"explored": plain.stats["explored"], "seconds": plain.stats["seconds"]},
         })
-    return {"runs": runs, "tasks": tasks, "abstraction_growth": growth, "shared_regions": bench_shared(runs, reference)}
+    return {"runs": runs, "tasks": tasks, "abstraction_growth": growth, "shared_regions": bench_shared(runs, reference),
+            "scale": bench_scale()}
 
 
 def render(data: dict) -> str:
+    if "tasks" not in data:
+        return "\n".join(render_scale(data["scale"]))
     lines = [f"planner: thesis tasks 1-4 on the assistive scene (median of {data['runs']} runs; "
              "time = automaton + product search)", ""]
     head = (f"{'task':>4}  {'states/edges':>12}  {'pruned':>8}  {'explored':>8}  {'plan edges':>10}  {'time':>9}  {'cpu':>8}"
@@ -124,6 +129,7 @@ def render(data: dict) -> str:
                      f"{g['seconds'] * 1000:>6.1f} ms   |                       {nh['explored']:>8}  {nh['seconds'] * 1000:>6.0f} ms")
     lines += ["(split regions give more room, e.g. four 'pers' locations, so task 1 needs fewer transfers)"]
     lines += render_shared(data["shared_regions"])
+    lines += render_scale(data["scale"])
     return "\n".join(lines)
 
 
@@ -132,8 +138,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--runs", type=int, default=7, help="runs per measurement (median; default 7, at least 5)")
     p.add_argument("--reference", action="store_true", help="also run the exhaustive BFS (slow)")
+    p.add_argument("--scale-only", action="store_true", help="run only the scale section (generated tables, N objects)")
     args = p.parse_args(argv)
-    data = bench(max(5, args.runs), args.reference)
+    data = {"scale": bench_scale()} if args.scale_only else bench(max(5, args.runs), args.reference)
     print(json.dumps(data, indent=2) if args.json else render(data))
     return 0
 
