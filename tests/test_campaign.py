@@ -360,3 +360,17 @@ def test_an_object_a_person_moved_is_not_counted_misplaced(scene):
     report = {"final_objects": final}
     assert _misplaced(planning, report) == {"meat": [planning.plan.final_placement["meat"], "cool"]}
     assert _misplaced(planning, report, {"meat"}) == {}
+
+
+def test_the_progress_bar_counts_runs_and_successes():
+    import io
+
+    from core.campaign.progress import Progress
+
+    out = io.StringIO()
+    bar = Progress(4, 1, 1, stream=out)
+    for ok in (True, False, True):
+        bar.update(ok)
+    bar.close()
+    last = out.getvalue().replace("\r", "\n").strip().splitlines()[-1]
+    assert "4/4" in last and "3 ok (75.0%)" in last, last

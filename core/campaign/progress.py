@@ -22,14 +22,14 @@ class Progress:
                         dynamic_ncols=tty, mininterval=0.2 if tty else 0.0, miniters=1 if tty else max(1, total // 20))
         self._postfix()
 
-    def _postfix(self) -> None:
-        n = self.bar.n
+    def _postfix(self, n: int | None = None) -> None:
+        n = self.bar.n if n is None else n
         self.bar.set_postfix_str(f"{self.successes} ok ({100 * self.successes / n:.1f}%)" if n else "0 ok",
                                  refresh=False)
 
     def update(self, success: bool) -> None:
         self.successes += int(success)
-        self._postfix()
+        self._postfix(self.bar.n + 1)  # the run this update counts
         self.bar.update(1)
 
     def close(self) -> None:
