@@ -29,10 +29,11 @@ EXIT_PLAN, EXIT_NO_PLAN = EXIT_OK, EXIT_FAILED
 def build_parser() -> argparse.ArgumentParser:
     p = Parser(
         prog="python -m core.plan",
-        description="Plan a pick-and-place task given as a co-safe LTL formula over object.label propositions.",
+        description="Plan a pick-and-place task given as an LTL formula over object.label propositions: a co-safe one "
+        "to a finite plan, any other (a standing order such as 'G F book.pers') to a lasso, a prefix then a cycle repeated forever.",
         epilog="example: python -m core.plan --scene assistive 'F(meat.heat & salad.pers & X F meat.pers)'",
     )
-    p.add_argument("formula", metavar="FORMULA", help="co-safe LTL in Spot's syntax, e.g. 'F(meat.heat & X F meat.pers)'")
+    p.add_argument("formula", metavar="FORMULA", help="LTL in Spot's syntax, e.g. 'F(meat.heat & X F meat.pers)' or 'G F book.pers'")
     p.add_argument("--scene", default="assistive", help="a scene name in scenes/ or a path to a scene .toml (default: assistive)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a readable summary")
     p.add_argument("--prune", action="store_true", help="drop automaton edges that need one object in two labels at once (§7.2)")
@@ -53,19 +54,32 @@ def _readable(result, verbose: bool) -> str:
     if result.plan is None:
         lines.append(f"no plan: {result.reason} ({stats})")
         return "\n".join(lines)
+    if result.lasso is not None:
+        lasso = result.lasso
+        cycle = "rest (0: nothing moves)" if lasso.rest else f"{lasso.cycle_edges}"
+        lines.append(f"lasso:     {lasso.edges} product edges: prefix {lasso.prefix_edges}, cycle {cycle} ({stats})")
+        lines += ["  " + line for line in lasso.summary().splitlines()]
+        if verbose:
+            for name, nodes in (("prefix", lasso.prefix), ("cycle", lasso.cycle)):
+                lines.append(f"{name}:")
+                lines += [_node_line(n) for n in nodes]
+        return "\n".join(lines)
     plan = result.plan
     lines.append(f"plan:      {len(plan.transfers)} transfers, {plan.edges} product edges, {len(plan.actions)} actions ({stats})")
     for i, line in enumerate(plan.summary().splitlines(), 1):
         lines.append(f"  {i}. {line}")
     if verbose:
         lines.append("product path:")
-        for n in plan.nodes:
-            held = n.held or "-"
-            where = ", ".join(f"{o}@{loc}" for o, loc in n.placement.items())
-            lines.append(f"  {n.action.value:5s} ee={n.ee_location:6s} held={held:6s} [{where}] z={n.dfa_state}")
+        lines += [_node_line(n) for n in plan.nodes]
         lines.append("actions:")
         lines += [f"  {a}" for a in plan.actions]
     return "\n".join(lines)
+
+
+def _node_line(n) -> str:
+    held = n.held or "-"
+    where = ", ".join(f"{o}@{loc}" for o, loc in n.placement.items())
+    return f"  {n.action.value:5s} ee={n.ee_location:6s} held={held:6s} [{where}] z={n.dfa_state}"
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -33,3 +33,22 @@ def is_extendable(formula: str, letters: list[set[str]]) -> bool:
     props = [str(p) for p in spot.atomic_prop_collect(phi)]
     w = word_formula([set(x) for x in letters], props) if letters else spot.formula.tt()
     return not spot.translate(spot.formula.And([w, phi])).is_empty()
+
+
+def lasso_word(props, prefix: list[set[str]], cycle: list[set[str]]) -> str:
+    """The lasso word ``u · v^ω`` in Spot's syntax, ``"L0; L1; cycle{L2; L3}"`` (each letter the set
+    of true propositions, every other proposition of ``props`` false)."""
+
+    def lit(x: set[str]) -> str:
+        return " & ".join(f'"{p}"' if p in x else f'!"{p}"' for p in props) or "1"
+
+    return "".join(f"{lit(x)}; " for x in prefix) + "cycle{" + "; ".join(lit(x) for x in cycle) + "}"
+
+
+def lasso_satisfies(formula: str, prefix: list[set[str]], cycle: list[set[str]]) -> bool:
+    """Spot's verdict on the lasso word ``u · v^ω``: its automaton (``spot.parse_word``) intersected
+    with the automaton of the formula's negation is empty."""
+    phi = spot.formula(formula)
+    props = [str(p) for p in spot.atomic_prop_collect(phi)]
+    w = spot.parse_word(lasso_word(props, prefix, cycle)).as_automaton()
+    return w.intersecting_word(spot.translate(spot.formula.Not(phi))) is None

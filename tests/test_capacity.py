@@ -119,7 +119,7 @@ def test_plans_with_capacities_are_optimal_against_the_exhaustive_search(tidy):
         parts = [f"{rng.choice(props)}" for _ in range(k)]
         text = rng.choice(["F({})", "F({}) & F(cup.tray)", "!cup.box U ({})", "F(({}) & X F pen.shelf)"]).format(" & ".join(parts))
         try:
-            parse_task(text, tidy)
+            parse_task(text, tidy, cosafe=True)
         except TaskError:
             continue
         checked += 1

@@ -122,7 +122,7 @@ def _random_formulas(props, rng, count):
     while len(out) < count:
         text = gen(4)
         try:
-            parse_task(text, None)
+            parse_task(text, None, cosafe=True)
         except TaskError:
             continue
         out.append(text)

@@ -108,16 +108,17 @@ def test_syntax_error_carries_spots_position(scene):
 
 
 @pytest.mark.parametrize("formula", ["G meat.heat", "meat.heat W salad.pers", "G F meat.heat", "F G meat.heat", "F meat.heat & G salad.pers"])
-def test_formulas_that_are_not_co_safe_are_rejected_with_advice(scene, formula):
+def test_formulas_that_are_not_co_safe_are_rejected_with_advice_when_asked(scene, formula):
+    assert isinstance(parse_task(formula, scene), spot.formula)  # a standing order (tests/test_lasso.py)
     with pytest.raises(TaskError) as e:
-        parse_task(formula, scene)
+        parse_task(formula, scene, cosafe=True)
     assert "not co-safe" in e.value.message and "finite" in e.value.message
     assert e.value.hint and "F " in e.value.hint
 
 
 def test_g_gets_the_f_suggestion(scene):
     with pytest.raises(TaskError) as e:
-        parse_task("G meat.heat", scene)
+        parse_task("G meat.heat", scene, cosafe=True)
     assert "'F meat.heat' instead of 'G meat.heat'" in e.value.hint
 
 

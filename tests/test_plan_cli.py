@@ -58,7 +58,6 @@ def test_no_plan_exits_1(capsys):
     "argv, message",
     [
         (["F(meat.heat &"], "syntax error"),
-        (["G meat.heat"], "not co-safe"),
         (["F apple.heat"], "no object 'apple'"),
         (["F meat.hot"], "no label 'hot'"),
         (["F(" + " | ".join(["meat.heat"] * 300) + ")"], "characters"),
@@ -85,7 +84,7 @@ def test_scene_path(capsys):
 
 
 def test_module_entry_point_has_no_traceback():
-    for formula, want in [(THESIS_TASKS[1], 0), ("F(meat.heat & meat.cool)", 1), ("G meat.heat", 2)]:
+    for formula, want in [(THESIS_TASKS[1], 0), ("F(meat.heat & meat.cool)", 1), ("G meat.heat", 1), ("G F book.pers", 0), ("F(meat.heat", 2)]:
         p = subprocess.run([sys.executable, "-m", "core.plan", "--scene", "assistive", formula],
                            cwd=ROOT, capture_output=True, text=True, timeout=60)
         assert p.returncode == want and "Traceback" not in p.stderr

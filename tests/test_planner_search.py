@@ -167,7 +167,7 @@ def test_reference_bfs_matches_on_random_formulas(kitchen):
     while checked < 60:
         text = gen(4)
         try:
-            f = parse_task(text, kitchen)
+            f = parse_task(text, kitchen, cosafe=True)
         except TaskError:
             continue
         checked += 1

@@ -84,7 +84,6 @@ def test_plan_task_1_shows_plan_automaton_and_stats(studio):
     [
         ("F(meat.heat &", "error-position"),
         ("F meat.oven", "oven"),
-        ("G meat.heat", "co-safe"),
         ("   ", "empty"),
         ("F meat.heat & " * 300, "characters"),
         ("F(<img src=x onerror=alert(1)>)", "Cannot plan"),

@@ -5,8 +5,10 @@ median planning time (automaton + product search, fresh each run) next to the th
 then the abstraction growth of §5.1: every region split into k in {1, 2, 4} locations of the same
 label, with the abstraction's node count and the planning time of task 1; then regions that hold
 several objects (:mod:`core.bench.shared_regions`); then planning at scale, N objects on generated
-tables (:mod:`core.bench.scale`; ``--scale-only`` runs that section alone). ``--reference`` also
-runs the exhaustive breadth-first search (slow: seconds) and prints its explored product nodes.
+tables (:mod:`core.bench.scale`; ``--scale-only`` runs that section alone); then standing orders
+planned as lassos, each next to the exhaustive lasso search in the same run (:mod:`core.bench.lasso`;
+``--lasso-only`` runs that section alone). ``--reference`` also runs the exhaustive breadth-first
+search (slow: seconds) and prints its explored product nodes.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import statistics
 import sys
 import time
 
+from core.bench.lasso import bench_lasso, render_lasso
 from core.bench.scale import bench_scale, render_scale
 from core.bench.shared_regions import bench_shared, render_shared
 from core.planning import load_scene
@@ -92,12 +95,12 @@ def bench(runs: int = 7, reference: bool = False) -> dict:
             "no_heuristic": {"explored": plain.stats["explored"], "seconds": plain.stats["seconds"]},
         })
     return {"runs": runs, "tasks": tasks, "abstraction_growth": growth, "shared_regions": bench_shared(runs, reference),
-            "scale": bench_scale()}
+            "scale": bench_scale(), "lasso": bench_lasso(scene, runs)}
 
 
 def render(data: dict) -> str:
     if "tasks" not in data:
-        return "\n".join(render_scale(data["scale"]))
+        return "\n".join(render_scale(data["scale"]) if "scale" in data else render_lasso(data["lasso"], data["runs"]))
     lines = [f"planner: thesis tasks 1-4 on the assistive scene (median of {data['runs']} runs; "
              "time = automaton + product search)", ""]
     head = (f"{'task':>4}  {'states/edges':>12}  {'pruned':>8}  {'explored':>8}  {'plan edges':>10}  {'time':>9}  {'cpu':>8}"
@@ -130,6 +133,7 @@ def render(data: dict) -> str:
     lines += ["(split regions give more room, e.g. four 'pers' locations, so task 1 needs fewer transfers)"]
     lines += render_shared(data["shared_regions"])
     lines += render_scale(data["scale"])
+    lines += render_lasso(data["lasso"], data["runs"])
     return "\n".join(lines)
 
 
@@ -139,8 +143,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--runs", type=int, default=7, help="runs per measurement (median; default 7, at least 5)")
     p.add_argument("--reference", action="store_true", help="also run the exhaustive BFS (slow)")
     p.add_argument("--scale-only", action="store_true", help="run only the scale section (generated tables, N objects)")
+    p.add_argument("--lasso-only", action="store_true", help="run only the standing orders' lasso section (thesis scene)")
     args = p.parse_args(argv)
-    data = {"scale": bench_scale()} if args.scale_only else bench(max(5, args.runs), args.reference)
+    if args.scale_only:
+        data = {"scale": bench_scale()}
+    elif args.lasso_only:
+        data = {"runs": max(5, args.runs), "lasso": bench_lasso(load_scene("assistive"), max(5, args.runs))}
+    else:
+        data = bench(max(5, args.runs), args.reference)
     print(json.dumps(data, indent=2) if args.json else render(data))
     return 0
 

@@ -1,8 +1,9 @@
 """Task formulas and their automata (thesis §3.1, §3.3.3, §7.2).
 
-A task is a co-safe LTL formula in Spot's syntax over propositions ``object.label`` ("the object is
-in a location labelled ``label``"). :func:`parse_task` checks it (syntax, size, co-safety, the
-scene's objects and labels) and raises :class:`TaskError` on bad input. :class:`Automaton` wraps
+A task is an LTL formula in Spot's syntax over propositions ``object.label`` ("the object is
+in a location labelled ``label``"). :func:`parse_task` checks it (syntax, size, the scene's objects
+and labels) and raises :class:`TaskError` on bad input; :func:`is_cosafe` says whether a finite
+plan finishes it (here) or it is a standing order, planned as a lasso (:mod:`core.planning.omega`). :class:`Automaton` wraps
 Spot's deterministic translation (``spot.translate(f, "BA", "deterministic", "sbacc")``, the sizes of
 Table 6.1) and can prune the edges whose condition needs one object in two labels at once (§7.2).
 
@@ -190,9 +191,11 @@ def temporal_operators(f: spot.formula) -> int:
 _TEMPORAL = {spot.op_X, spot.op_F, spot.op_G, spot.op_U, spot.op_R, spot.op_W, spot.op_M}
 
 
-def parse_task(text: str, scene=None, seconds: float = GUARD_SECONDS) -> spot.formula:
+def parse_task(text: str, scene=None, seconds: float = GUARD_SECONDS, cosafe: bool = False) -> spot.formula:
     """Parse and validate a task formula; ``scene`` (a core.scene.Scene) checks the propositions.
-    ``seconds`` bounds the co-safety check of a large formula (see IN_PROCESS_OPERATORS)."""
+    Any LTL formula is a task (a co-safe one is planned to a finite plan, any other to a lasso:
+    :func:`is_cosafe`); with ``cosafe`` a formula that is not co-safe is refused. ``seconds`` bounds
+    the co-safety check of a large formula (see IN_PROCESS_OPERATORS)."""
     f = parse_formula(text)
     props = formula_propositions(f)
     if len(props) > MAX_PROPOSITIONS:
@@ -208,12 +211,26 @@ def parse_task(text: str, scene=None, seconds: float = GUARD_SECONDS) -> spot.fo
         )
     if scene is not None:
         check_propositions(f, text, scene.object_names, scene.labels)
-    if ops <= IN_PROCESS_OPERATORS or f.is_syntactic_guarantee():
-        check_cosafe(f, text)
-    else:
-        cls, _ = _guarded(f, translate=False, seconds=seconds)
-        check_cosafe(f, text, cls)
+    if cosafe:
+        check_cosafe(f, text, manna_pnueli_class(f, seconds))
     return f
+
+
+def manna_pnueli_class(f: spot.formula, seconds: float = GUARD_SECONDS) -> str:
+    """Spot's Manna-Pnueli class of ``f`` ("G" for a syntactic guarantee without asking Spot); a
+    large formula is classified in a child process limited in time and memory."""
+    if f.is_syntactic_guarantee():
+        return "G"
+    if temporal_operators(f) <= IN_PROCESS_OPERATORS:
+        return spot.mp_class(f)
+    cls, _ = _guarded(f, translate=False, seconds=seconds)
+    return cls
+
+
+def is_cosafe(f: spot.formula, seconds: float = GUARD_SECONDS) -> bool:
+    """Whether ``f`` is co-safe (a guarantee formula, §3.1): a finite plan can finish it. Any other
+    formula is a standing order, planned as a lasso (:mod:`core.planning.omega`)."""
+    return manna_pnueli_class(f, seconds) in GUARANTEE_CLASSES
 
 
 _CHILD = r"""

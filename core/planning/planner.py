@@ -14,14 +14,18 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Callable, NamedTuple
+from typing import TYPE_CHECKING, Callable, NamedTuple
 
 from core.planning.abstraction import LOOSE, Abstraction, Motion, Node, PlacementError
-from core.planning.ltl import GUARD_SECONDS, Automaton, TaskError, parse_task
+from core.planning.ltl import GUARD_SECONDS, Automaton, TaskError, is_cosafe, parse_task
+from core.planning.omega import BuchiAutomaton
 from core.planning.presets import load_scene
 from core.planning.product import SearchResult, search, start_state
 from core.scene import INTER, Scene
 from core.steps import ExecutedAction, transfer_actions
+
+if TYPE_CHECKING:
+    from core.planning.standing import LassoPlan
 
 __all__ = ["plan_task", "PlanResult", "Plan", "PlanNode", "Transfer", "TaskError", "THESIS_TASKS"]
 
@@ -217,20 +221,31 @@ class PlanResult:
     plan: Plan | None = None
     reason: str | None = None
     stats: dict = field(default_factory=lambda: {"explored": 0, "seconds": 0.0})
+    lasso: "LassoPlan | None" = None
+    """A standing order's lasso (:mod:`core.planning.standing`); ``plan`` is then its ``lead``."""
 
     @property
     def satisfiable(self) -> bool:
         return self.status == "plan"
 
+    @property
+    def standing(self) -> bool:
+        """Whether the formula is a standing order (not co-safe), planned as a lasso."""
+        return getattr(self.automaton, "kind", None) == "buchi"
+
     def to_json(self) -> dict:
         """The ``--json`` object of ``python -m core.plan``."""
-        return {
+        plan = self.lasso if self.lasso is not None else self.plan
+        out = {
             "formula": self.formula,
             "satisfiable": self.satisfiable,
             "dfa": self.automaton.to_json(),
-            "plan": None if self.plan is None else self.plan.to_json(),
+            "plan": None if plan is None else plan.to_json(),
             "stats": {"explored": self.stats["explored"], "seconds": self.stats["seconds"]},
         }
+        if self.standing:
+            out["standing"] = True
+        return out
 
 
 def plan_task(
@@ -244,8 +259,8 @@ def plan_task(
     heuristic: bool = True,
     held: str | None = None,
     gripper: str = INTER,
-    automaton_state: int | None = None,
-    automaton: Automaton | None = None,
+    automaton_state: int | frozenset[int] | None = None,
+    automaton: Automaton | BuchiAutomaton | None = None,
 ) -> PlanResult:
     """Plan ``formula`` on ``scene`` (a Scene, or a scene name/path for :func:`load_scene`).
 
@@ -261,13 +276,25 @@ def plan_task(
     letter of this placement; default: the initial state after reading it). ``automaton`` reuses
     an automaton already built for ``formula`` (with the same ``prune``), so a replan does not
     translate again. Bad input raises :class:`TaskError` (``core.scene.SceneError`` for a scene).
+
+    A formula that is not co-safe is a standing order: it is planned as an optimal lasso by
+    :func:`core.planning.standing.plan_standing` (``result.lasso``; ``automaton_state`` may then be
+    the set of states a nondeterministic automaton's runs have reached; ``prune`` and
+    ``heuristic`` do not apply).
     """
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
     t0 = time.perf_counter()
     guard = GUARD_SECONDS if time_budget is None else max(0.1, min(GUARD_SECONDS, time_budget))
+    f = None
     if automaton is None:
         f = parse_task(formula, scene, seconds=guard)
+    if isinstance(automaton, BuchiAutomaton) or (automaton is None and not is_cosafe(f, guard)):
+        from core.planning.standing import plan_standing  # standing builds on this module's Plan
+
+        return plan_standing(scene, formula, f, time_budget=time_budget, cancel=cancel, progress=progress,
+                             placement=placement, held=held, gripper=gripper, automaton_states=automaton_state,
+                             automaton=automaton)
     try:
         abstraction = Abstraction.for_state(scene, placement)
         start = abstraction.initial_node(placement, held=held, gripper=gripper)
@@ -310,7 +337,7 @@ def plan_task(
 # ---- explaining "no plan" -------------------------------------------------------------------
 
 
-def _impossibility(pos: int, automaton: Automaton, abstraction: Abstraction) -> str | None:
+def impossibility(pos: int, automaton, abstraction: Abstraction) -> str | None:
     """Why the letters with all of ``pos`` true cannot occur, or None if they can."""
     props = automaton.letter_props(pos)
     by_obj: dict[str, list[str]] = {}
@@ -348,7 +375,7 @@ def explain_no_plan(automaton: Automaton, abstraction: Abstraction, res: SearchR
     for e in full.edges:
         if e.dst in full.goal and e.src not in full.goal:
             for pos, _ in e.cubes:
-                why = _impossibility(pos, full, abstraction)
+                why = impossibility(pos, full, abstraction)
                 if why is None:
                     break
                 reasons.append(why)
