@@ -204,3 +204,45 @@ def test_plan_cli_readable_lasso(capsys):
     code = main(["G F book.pers"])
     out = capsys.readouterr().out
     assert code == 0 and "prefix 0, cycle rest" in out and "then rest" in out
+
+
+def test_lassos_from_random_states_with_capacities_are_optimal():
+    """Generated start states on a scene with shared regions (held and loose objects, the gripper
+    anywhere, the automaton in any set of states a word reached): fast lasso == exhaustive lasso, and
+    Spot accepts the observed word followed by the lasso's."""
+    from core.planning.abstraction import LOOSE
+
+    tidy = load_scene(SCENES / "tidy_small.toml")
+    rng = random.Random(5)
+    props = list(tidy.propositions)
+    objs, locs = tidy.object_names, tidy.location_names
+    checked = plans = 0
+    while checked < 40:
+        text = random_standing(rng, props, depth=2)
+        f = parse_task(text, tidy)
+        if is_cosafe(f):
+            continue
+        aut = BuchiAutomaton.from_formula(f)
+        placement = {}
+        for o in objs:
+            free = [loc for loc in locs if sum(1 for v in placement.values() if v == loc) < tidy.capacity_of(loc)]
+            placement[o] = rng.choice(free) if rng.random() > 0.15 else LOOSE
+        held = rng.choice([None, None, *objs])
+        if held:
+            placement.pop(held)
+        A = Abstraction.for_state(tidy, placement)
+        start = A.initial_node(placement, held=held, gripper=rng.choice([*A.locations, "inter"]))
+        before = set(rng.sample(props, rng.randint(0, 2)))  # a letter read before this state
+        states = aut.step_set(aut.start_states(aut.letter(before)), set(A.true_propositions(start, aut.propositions)))
+        if not states:
+            continue
+        checked += 1
+        cost, _ = exhaustive_lasso(A, aut.spot, start, states=states)
+        res = search_lasso(A, aut, start, states, time_budget=None)
+        assert res.cost == cost and (res.status == "plan") == (cost is not None), (text, placement, held, states)
+        if cost is not None:
+            plans += 1
+            word = [set(A.true_propositions(v)) for v, _ in res.prefix]
+            cycle = [set(A.true_propositions(v)) for v, _ in res.cycle]
+            assert lasso_satisfies(text, [before] + word, cycle), text
+    assert plans >= 15
