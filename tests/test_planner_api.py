@@ -95,8 +95,10 @@ def test_scene_by_name_path_or_object_and_bad_scene():
     assert plan_task("assistive", "F meat.heat").status == "plan"
     with pytest.raises(SceneError, match="no scene"):
         plan_task("nowhere", "F meat.heat")
-    with pytest.raises(TaskError):
-        plan_task("assistive", "G meat.heat")
+    with pytest.raises(TaskError, match="meat.nowhere"):
+        plan_task("assistive", "F meat.nowhere")
+    # not co-safe: no longer refused, planned as a lasso (issue 22)
+    assert plan_task("assistive", "G F meat.heat").lasso.cycle
 
 
 def test_timeout(scene):
