@@ -105,15 +105,17 @@ def quiet_stdout():
 
 
 def run(scene, formula: str, prune: bool = False, time_budget: float = 10.0, config: ExecutionConfig = ExecutionConfig(),
-        relax: str = ControllerParams.relax, disturbances=(), loop=None):
+        relax: str = ControllerParams.relax, disturbances=(), loop=None, on_sample=None):
     """Plan ``formula`` in ``scene`` and execute the plan at relax level ``relax`` with the task loop;
     returns (planning result, execution result or None); the execution result carries ``replans``
-    and ``observed``."""
+    and ``observed``. ``on_sample(sample)`` hears every recorded control step (a progress bar)."""
     result = plan_task(scene, formula, prune=prune, time_budget=time_budget)
     if result.plan is None:
         return result, None
     controller = MotionController(scene, params=ControllerParams(relax=relax))
     kw = {} if loop is None else {"loop": loop}
+    if on_sample is not None:
+        kw["on_sample"] = on_sample
     executor = TaskLoop(scene, result, disturbances, controller=controller, config=config, prune=prune,
                         meta={"relax": relax}, **kw)
     return result, executor.run()

@@ -74,9 +74,10 @@ def write_report(out: Path, rows: list[dict]) -> dict:
     return summary
 
 
-def only_run(spec: CampaignSpec, out: Path, index: int) -> tuple[dict, dict | None, list[Path]]:
+def only_run(spec: CampaignSpec, out: Path, index: int, on_sample=None) -> tuple[dict, dict | None, list[Path]]:
     """Rerun run ``index`` in this process with its trace and figures in ``out/runs/INDEX/``;
-    returns (the row, the row recorded in results.jsonl or None, the files written)."""
+    returns (the row, the row recorded in results.jsonl or None, the files written). ``on_sample``
+    hears every control step (the studio's progress bar)."""
     from core.execution.trace import Trace
     from core.report import write_figures
 
@@ -85,7 +86,7 @@ def only_run(spec: CampaignSpec, out: Path, index: int) -> tuple[dict, dict | No
     where = out / "runs" / str(index)
     where.mkdir(parents=True, exist_ok=True)
     trace_path = where / "trace.npz"
-    row = run_one(spec, index, trace_path=trace_path)
+    row = run_one(spec, index, trace_path=trace_path, on_sample=on_sample)
     (where / "row.json").write_text(json.dumps(row, indent=1, sort_keys=True) + "\n")
     files = [where / "row.json"]
     if trace_path.exists():

@@ -48,10 +48,11 @@ def _misplaced(planning, report: dict, moved_by_hand=()) -> dict[str, list]:
     return out
 
 
-def run_one(spec: CampaignSpec, index: int, trace_path=None, stdout_guard=quiet_stdout) -> dict:
+def run_one(spec: CampaignSpec, index: int, trace_path=None, stdout_guard=quiet_stdout, on_sample=None) -> dict:
     """Execute run ``index`` of the campaign and return its row (see the module docstring).
     ``trace_path``: also save the per-step trace there (``.npz`` or ``.jsonl``); ``stdout_guard``:
-    where solver chatter goes (default: stderr, keeping stdout for JSON)."""
+    where solver chatter goes (default: stderr, keeping stdout for JSON); ``on_sample``: hears every
+    control step (:func:`core.run.run`)."""
     t0 = time.perf_counter()
     setup = spec.setup(index)
     if spec.crash is not None and spec.crash[0] == index:
@@ -61,7 +62,7 @@ def run_one(spec: CampaignSpec, index: int, trace_path=None, stdout_guard=quiet_
     config = replace(ExecutionConfig(), action_time_limit=spec.action_time_limit)
     with stdout_guard():
         planning, execution = run(setup.scene, setup.formula, time_budget=spec.time_budget, config=config, relax=spec.relax,
-                                  disturbances=setup.disturbances)
+                                  disturbances=setup.disturbances, on_sample=on_sample)
     report = report_json(setup.scene, planning, execution, 0.0)
     failure = report["failure"]
     row = {

@@ -213,6 +213,7 @@ def region_event(roi, time: float, action_index: int) -> dict:
         "action_index": int(action_index),
         "center": [float(x) for x in roi.center],
         "plane_offset": float(roi.target_plane.offset),
+        "plane_normal": [float(x) for x in roi.target_plane.normal],
         "anchor": float(roi.anchor),
     }
     if isinstance(roi, PyramidTrunk):
@@ -487,10 +488,18 @@ class Executor:
     def _fail(self, reason: str, message: str) -> StepReport:
         action = self.actions[self.index]
         self.failure = Failure(self.index, action, reason, message, self.world.time)
+        self._trace_failure()
         if self.records:
             rec = self.records[-1]
             rec.end, rec.status, rec.message = self.world.time, "failed", message
         return StepReport("failed", str(self.failure), self.index)
+
+    def _trace_failure(self) -> None:
+        """Mark the failure in the trace (the replay opens a failed run there)."""
+        if self.trace is not None and self.failure is not None:
+            f = self.failure
+            self.trace.events.append({"time": float(f.time), "kind": "failure", "reason": f.reason, "message": f.message,
+                                      "action_index": int(f.action_index)})
 
     def _touched_down(self, task_error: float) -> bool:
         """The held object rests on the table: the relaxed hold has reached its target plane.

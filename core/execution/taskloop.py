@@ -246,6 +246,8 @@ class TaskLoop(Executor):
         self.placement = {o: (LOOSE if is_loose_location(loc) else loc) for o, loc in self.plan.nodes[0].placement.items()}
         self._offset = 0  # index in self.actions of the current plan's first action
         self._node = 0  # plan node the automaton has followed up to
+        if self.trace is not None:
+            self.trace.meta["prune"] = bool(prune)
         self.z: int | None = self.plan.dfa_run[0]
         self.word: list[frozenset[str]] = [self._plan_letter(0)]
         self.replans: list[dict] = []
@@ -257,6 +259,18 @@ class TaskLoop(Executor):
         self.messages: list[str] = []
 
     # ---- state -----------------------------------------------------------------------------------
+    @property
+    def z(self) -> int | None:
+        """The automaton state of the word observed so far (None: the task was violated)."""
+        return self._z
+
+    @z.setter
+    def z(self, state: int | None) -> None:
+        if self.trace is not None and (not hasattr(self, "_z") or state != self._z):  # the replay reads it back
+            self.trace.events.append({"time": float(self.world.time), "kind": "automaton", "state": state,
+                                      "action_index": int(self.index)})
+        self._z = state
+
     @property
     def state(self) -> str:
         if self.failure is not None:
@@ -547,5 +561,6 @@ class TaskLoop(Executor):
         idx = min(self.index, len(self.actions) - 1)
         action = self.actions[idx] if self.actions else ExecutedAction(ActionKind.HOLD, "-", INTER)
         self.failure = Failure(max(idx, 0), action, reason, message, self.world.time)
+        self._trace_failure()
         self.messages.append(message)
         return StepReport("failed", str(self.failure), max(idx, 0))

@@ -6,7 +6,9 @@ between the approach axis and the vertical (Fig. 6.8), every object's pose, the 
 region centres. Events mark the grasp and place instants (the dotted lines of Figs. 6.18-6.27).
 
 ``Trace.save(path)`` picks the format from the suffix (``.npz``: arrays; ``.jsonl``: one JSON object
-per line, first a header); ``Trace.load(path)`` reads both back.
+per line, first a header); ``Trace.load(path)`` reads both back. The header carries
+:data:`TRACE_FORMAT`; :mod:`core.execution.trace_reader` reads a trace strictly (line-numbered
+errors, older formats refused) for the studio's replay.
 """
 
 from __future__ import annotations
@@ -19,6 +21,10 @@ from pathlib import Path
 import numpy as np
 
 FORMATS = (".npz", ".jsonl")
+TRACE_FORMAT = 2
+"""Version of the trace layout written in the header. 2: the header says ``format``; the events hold
+the automaton state (``kind: "automaton"``) whenever it changes and the failure (``kind: "failure"``);
+the metadata says ``prune``. 1 (no ``format`` key): before that."""
 ANGULAR = ("approach_cone",)
 """Constraint labels whose signed value is an angle (rad); all others are distances (m)."""
 
@@ -42,7 +48,10 @@ class Trace:
     ``regions`` (location -> label, shape, size, colour), ``planes`` ({name: [nx, ny, nz, offset]})."""
     events: list = field(default_factory=list)
     """``{"time", "kind": "grasp"|"place", "object", "action_index"}`` and
-    ``{"time", "kind": "region_of_interest", "action_index", "shape", "center", ...}``."""
+    ``{"time", "kind": "region_of_interest", "action_index", "shape", "center", ...}``,
+    ``{"time", "kind": "automaton", "state", "action_index"}`` (the task loop's automaton state from then on),
+    ``{"time", "kind": "replan" | "disturbance" | "disturbance_skipped", ...}`` and
+    ``{"time", "kind": "failure", "reason", "message", "action_index"}``."""
     _rows: list = field(default_factory=list, repr=False)
     _arrays: dict | None = field(default=None, repr=False)
 
@@ -126,7 +135,7 @@ class Trace:
         if path.suffix not in FORMATS:
             raise TraceError(f"cannot save a trace as {path.name!r}: use a {' or '.join(FORMATS)} file name")
         path.parent.mkdir(parents=True, exist_ok=True)
-        header = {"meta": self.meta, "events": self.events}
+        header = {"format": TRACE_FORMAT, "meta": self.meta, "events": self.events}
         if path.suffix == ".npz":
             np.savez_compressed(path, __header__=np.array(json.dumps(header, default=_json_default)), **self.arrays)
             return path
