@@ -81,7 +81,7 @@ def test_a_scenes_own_presets():
     "tasks, key, words",
     [
         ([{"title": "Oven", "formula": "F book.oven"}], "tasks.0.formula", "preset 'Oven'"),
-        ([{"title": "Forever", "formula": "G book.pers"}], "tasks.0.formula", "preset 'Forever'"),
+        ([{"title": "Forever", "formula": "G F ghost.pers"}], "tasks.0.formula", "preset 'Forever'"),
         ([{"title": "Broken", "formula": "F(book.pers"}], "tasks.0.formula", "preset 'Broken'"),
         ([{"title": "A", "formula": "F book.pers"}, {"title": "A", "formula": "F book.shelf"}], "tasks.1.title", "twice"),
         ([{"formula": "F book.pers"}], "tasks.0.title", "missing"),
