@@ -1,12 +1,16 @@
 """Command line: plan a task and execute it headless in MuJoCo.
 
     python -m core.run --scene assistive [--regions square|circle] [--relax place|all] [--json] [--trace FILE]
-                       [--disturb T:OBJECT:WHERE ...] FORMULA
+                       [--disturb T:OBJECT:WHERE ...] [--cycles N] FORMULA
 
 Plans with :func:`core.planning.planner.plan_task`, then runs the plan's actions in closed loop with the task
 loop (:class:`core.execution.taskloop.TaskLoop`: observe, compare, replan). ``--disturb T:OBJECT:WHERE``
 (repeatable) is a person who, at simulated time T seconds, puts OBJECT down upright at WHERE (a
 location's centre, or a point ``X,Y`` of the table), taking it out of the gripper if it is held.
+
+A formula that is not co-safe is a standing order (SPEC.md): it is planned as a lasso and run by
+:class:`core.execution.standing_loop.StandingLoop`, the prefix then the cycle again and again;
+``--cycles N`` stops it after N turns of the cycle (default 1; ignored for a co-safe task).
 ``--json`` prints one object::
 
     {"satisfiable", "executed", "failure", "final_objects": {name: {"position", "location", "tilt_deg"}},
@@ -14,9 +18,15 @@ location's centre, or a point ``X,Y`` of the table), taking it out of the grippe
      "replans": [{"time", "cause", "placement", "automaton_state", "transfers", "seconds"}],
      "observed": [{"time", "placement": {object: location | null}}], "sim_seconds", "wall_seconds", "relax", ...}
 
+and for a standing order also ``"standing": true``, ``"prefix"`` and ``"cycle"`` (the lasso followed
+last, nodes in ``core.plan``'s format), ``"prefix_transfers"``, ``"cycle_transfers"``, ``"rest"``,
+``"cycles"``, ``"cycles_done"``, ``"word"`` (the letters read: lists of true propositions),
+``"turns"`` (``[start, end]`` word indices of each turn done), ``"automaton_states"`` and ``"lassos"``
+(the lasso planned first and after each replan).
+
 ``--trace FILE`` (``.npz`` or ``.jsonl``) saves the per-step trace for ``python -m core.report``.
 
-Exit status: 0 when the plan ran to the end, 1 when there is no plan or the execution failed (the
+Exit status: 0 when the plan ran to the end (a standing order: its N turns), 1 when there is no plan or the execution failed (the
 report names the action and why), 2 on invalid input (message on stderr, no traceback), 3 when the
 planning time budget ran out.
 """
@@ -45,6 +55,7 @@ from core.control.controller import MotionController
 from core.control.params import ControllerParams
 from core.control.solver_output import without_solver_chatter
 from core.execution.executor import ExecutionConfig
+from core.execution.standing_loop import StandingLoop
 from core.execution.taskloop import Disturbance, DisturbanceError, TaskLoop
 from core.execution.trace import FORMATS, TraceError, unit_of
 from core.planning import load_scene
@@ -56,11 +67,12 @@ from core.scene import REGION_SHAPES, SceneError
 def build_parser() -> argparse.ArgumentParser:
     p = Parser(
         prog="python -m core.run",
-        description="Plan a pick-and-place task from a co-safe LTL formula and execute it in MuJoCo (headless).",
+        description="Plan a pick-and-place task from an LTL formula and execute it in MuJoCo (headless): a co-safe task "
+        "to its end, a standing order (e.g. 'G F book.pers') as a lasso, the prefix then the cycle again and again.",
         epilog="example: python -m core.run --scene assistive --regions circle --trace out/task1.npz "
         "'F(meat.heat & salad.pers & X F meat.pers)'",
     )
-    p.add_argument("formula", metavar="FORMULA", help="co-safe LTL in Spot's syntax over object.label propositions")
+    p.add_argument("formula", metavar="FORMULA", help="LTL in Spot's syntax over object.label propositions")
     p.add_argument("--scene", default="assistive", help="a scene name in scenes/ or a path to a .toml (default: assistive)")
     p.add_argument("--regions", choices=REGION_SHAPES, default=None, help="region shape (default: the scene file's)")
     p.add_argument("--relax", choices=RELAX_LEVELS, default=ControllerParams.relax,
@@ -74,6 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--disturb", action="append", default=[], metavar="T:OBJECT:WHERE",
         help="at simulated time T s a person puts OBJECT at WHERE (a location, or X,Y on the table); repeatable",
     )
+    p.add_argument("--cycles", type=int, default=1, metavar="N",
+                   help="a standing order stops after N turns of its cycle (default: 1; ignored for a co-safe task)")
     p.add_argument(
         "--action-time-limit", type=float, default=ExecutionConfig.action_time_limit, metavar="SECONDS",
         help=f"simulated seconds each action may take (default: {ExecutionConfig.action_time_limit:g})",
@@ -105,10 +119,12 @@ def quiet_stdout():
 
 
 def run(scene, formula: str, prune: bool = False, time_budget: float = 10.0, config: ExecutionConfig = ExecutionConfig(),
-        relax: str = ControllerParams.relax, disturbances=(), loop=None, on_sample=None):
-    """Plan ``formula`` in ``scene`` and execute the plan at relax level ``relax`` with the task loop;
-    returns (planning result, execution result or None); the execution result carries ``replans``
-    and ``observed``. ``on_sample(sample)`` hears every recorded control step (a progress bar)."""
+        relax: str = ControllerParams.relax, disturbances=(), loop=None, on_sample=None, cycles: int | None = 1):
+    """Plan ``formula`` in ``scene`` and execute the plan at relax level ``relax`` with the task loop
+    (a standing order: ``cycles`` turns of its cycle, None until stopped); returns (planning result,
+    execution result or None); the execution result carries ``replans`` and ``observed`` (and
+    ``standing`` for a standing order). ``on_sample(sample)`` hears every recorded control step (a
+    progress bar)."""
     result = plan_task(scene, formula, prune=prune, time_budget=time_budget)
     if result.plan is None:
         return result, None
@@ -116,8 +132,11 @@ def run(scene, formula: str, prune: bool = False, time_budget: float = 10.0, con
     kw = {} if loop is None else {"loop": loop}
     if on_sample is not None:
         kw["on_sample"] = on_sample
-    executor = TaskLoop(scene, result, disturbances, controller=controller, config=config, prune=prune,
-                        meta={"relax": relax}, **kw)
+    if result.lasso is not None:
+        kw["cycles"] = cycles
+    loop_class = StandingLoop if result.lasso is not None else TaskLoop
+    executor = loop_class(scene, result, disturbances, controller=controller, config=config, prune=prune,
+                          meta={"relax": relax}, **kw)
     return result, executor.run()
 
 
@@ -159,6 +178,9 @@ def report_json(scene, planning, execution, wall_seconds: float) -> dict:
     out["execution_wall_seconds"] = execution.wall_seconds
     out["replans"] = execution.replans
     out["observed"] = execution.observed
+    if execution.standing is not None:
+        out["standing"] = True
+        out.update(execution.standing)
     return out
 
 
@@ -173,7 +195,12 @@ def _readable(report: dict) -> str:
     for r in report.get("replans", []):
         moved = ", ".join(f"{t['object']} {t['from']} -> {t['to']}" for t in r["transfers"]) or "nothing to move"
         lines.append(f"  t={r['time']:.2f} s: {r['cause']}: replanned ({r['seconds'] * 1000:.1f} ms): {moved}")
+    if report.get("standing"):
+        cycle = ", ".join(f"{t['object']} {t['from']} -> {t['to']}" for t in report["cycle_transfers"]) or "rest"
+        lines.append(f"cycle:    {cycle}; {report['cycles_done']}/{report['cycles']} turns done")
     status = "task done" if report["executed"] else "FAILED"
+    if report.get("standing") and report["executed"]:
+        status = "standing order kept"
     lines.append(
         f"executed: {status}: {report['actions_executed']}/{report['actions']} actions, "
         f"{report['sim_seconds']:.1f} s simulated in {report['wall_seconds']:.1f} s"
@@ -196,6 +223,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.trace is not None and Path(args.trace).suffix not in FORMATS:
         print(f"error: --trace {args.trace}: use a {' or '.join(FORMATS)} file name", file=sys.stderr)
         return EXIT_BAD_INPUT
+    if args.cycles < 1:
+        print(f"error: --cycles {args.cycles}: a standing order runs at least 1 turn of its cycle", file=sys.stderr)
+        return EXIT_BAD_INPUT
     if args.action_time_limit <= 0:
         print("error: --action-time-limit must be positive", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -209,7 +239,8 @@ def main(argv: list[str] | None = None) -> int:
         config = replace(ExecutionConfig(), action_time_limit=args.action_time_limit)
         disturbances = [Disturbance.parse(d, scene) for d in args.disturb]
         with quiet_stdout():
-            planning, execution = run(scene, args.formula, args.prune, args.time_budget, config, args.relax, disturbances)
+            planning, execution = run(scene, args.formula, args.prune, args.time_budget, config, args.relax, disturbances,
+                                      cycles=args.cycles)
     except TaskError as e:
         return report_task_error(e, args.formula)
     except SceneError as e:

@@ -33,3 +33,39 @@ def test_a_violated_task_fails_with_exit_1(capsys):
     code = main(["--json", "--disturb", "0.3:meat:heat", "(!meat.heat U salad.pers) & F meat.heat"])
     out = json.loads(capsys.readouterr().out)
     assert code == 1 and out["failure"]["reason"] == "violated"
+
+
+def test_cycles_below_one_exit_2(capsys):
+    assert main(["--cycles", "0", "G F book.pers"]) == 2
+    err = capsys.readouterr().err
+    assert "--cycles 0" in err and "at least 1 turn" in err and "Traceback" not in err
+
+
+@pytest.mark.sim
+def test_a_standing_order_runs_its_cycles_and_reports_its_lasso_and_word(capsys):
+    from oracles import lasso_satisfies
+
+    formula = "G F book.pers"
+    code = main(["--json", "--cycles", "2", "--disturb", "0.5:book:book", formula])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0 and out["executed"] and out["standing"], out["failure"]
+    assert set(out) >= {"prefix", "cycle", "cycles_done", "word", "turns", "cycle_transfers", "automaton_states"}
+    assert out["cycles_done"] == 2 and len(out["turns"]) == 2
+    assert out["cycle"] and all(set(n) == {"action", "ee", "held", "placement", "dfa_state"} for n in out["prefix"] + out["cycle"])
+    assert out["replans"][0]["cause"] == "the book was moved from pers1 to book by hand"
+    assert [t["to"] for t in out["replans"][0]["transfers"]] in (["pers1"], ["pers2"])
+    assert out["final_objects"]["book"]["location"] in ("pers1", "pers2")
+    start, end = out["turns"][-1]
+    word = [set(x) for x in out["word"]]
+    assert lasso_satisfies(formula, word[: start + 1], word[start + 1 : end + 1])
+    assert word[1] == set()  # the person's change, read as it was seen
+
+
+@pytest.mark.sim
+def test_a_violated_standing_order_fails_with_exit_1(capsys):
+    argv = ["--json", "--cycles", "3", "--disturb", "0.2:book:book", "--disturb", "0.4:meat:pers1", "--disturb", "0.6:salad:pers2",
+            "G !(meat.pers & salad.pers)"]
+    code = main(argv)
+    out = json.loads(capsys.readouterr().out)
+    assert code == 1 and out["failure"]["reason"] == "violated" and out["cycles_done"] == 0
+    assert out["word"][-1] == ["meat.pers", "salad.pers"]

@@ -159,6 +159,8 @@ class ExecutionResult:
     """Replans of the task loop (:class:`core.execution.taskloop.TaskLoop`); empty for a plain executor."""
     observed: list = field(default_factory=list)
     """Observed placements at the start and at each change (task loop)."""
+    standing: dict | None = None
+    """A standing order's lasso, turns and word (:meth:`core.execution.standing_loop.StandingLoop.summary`)."""
 
     @property
     def min_signed_distance(self) -> dict[str, float]:

@@ -83,11 +83,15 @@ class LoopConfig:
     rest_speed: float = 0.02
     """Linear speed (m/s) below which an object is at rest."""
     replan_limit: int = 10
-    """Most replans in one run before it stops with ``replan_limit``."""
+    """Most replans in one run before it stops with ``replan_limit`` (a standing order: in one turn of
+    its cycle)."""
     replan_budget: float = 2.0
     """Planning time budget (s) of one replan."""
     verify_seconds: float = 1.0
     """After the last action, how long to wait for the objects to settle before judging the end."""
+    rest_seconds: float = 1.0
+    """A standing order whose cycle moves nothing (the arm rests while the order holds): how long one
+    turn of that cycle lasts."""
     recheck_seconds: float = 0.5
     """After an action failure a change not yet seen could explain (:data:`RECHECK`), how long the arm
     holds still for the observation to settle before the failure stands."""
@@ -422,15 +426,18 @@ class TaskLoop(Executor):
                 out.add(p)
         return frozenset(out)
 
+    def _plan_target(self) -> int | None:
+        """The plan node the actions done so far have reached (None: a retreat before its first action)."""
+        if self.index >= len(self.actions):
+            return len(self.plan.nodes) - 1
+        k = self.index - 1 - self._offset
+        return None if k < 0 else self.plan.action_nodes[k]
+
     def _follow_plan(self) -> None:
         """An action of the current plan is done: the automaton follows the plan's run to its node."""
-        if self.index >= len(self.actions):
-            target = len(self.plan.nodes) - 1
-        else:
-            k = self.index - 1 - self._offset
-            if k < 0:  # a retreat before the plan's first action
-                return
-            target = self.plan.action_nodes[k]
+        target = self._plan_target()
+        if target is None:
+            return
         for node in range(self._node + 1, target + 1):
             self.word.append(self._plan_letter(node))
         if target > self._node:
@@ -501,22 +508,19 @@ class TaskLoop(Executor):
         # what the person did: the automaton reads the observed letter
         letter = self._letter_of(seen)
         self.word.append(letter)
-        before = self.z
-        self.z = None if before is None else self.automaton.step(before, self.automaton.letter(letter))
         self.placement = {o: (INTER if loc is None else loc) for o, loc in seen.items()}
         held = self.held
-        if self.z is not None and self.z in self.automaton.goal:
-            self.outcome = "done"
-            self.messages.append(f"{cause}: the task is done")
-            return StepReport("done", f"{cause}: the task is done", None)
-        if not self.automaton.can_reach_goal(self.z):
-            return self._stop("violated", f"{cause}: the task can no longer be satisfied; {self._required(before)}")
-        if len(self.replans) >= self.loop.replan_limit:
-            return self._stop("replan_limit", f"{cause}: already replanned {len(self.replans)} times (limit {self.loop.replan_limit})")
+        report = self._read_observed(letter, cause)
+        if report is not None:
+            return report
+        count = self._replans_counted()
+        if count >= self.loop.replan_limit:
+            return self._stop("replan_limit", f"{cause}: already replanned {count} times (limit {self.loop.replan_limit})")
         t0 = _time.perf_counter()
         placement = {o: (LOOSE if loc is None else loc) for o, loc in seen.items() if o != held}
         result = plan_task(self.scene, self.formula, prune=self.prune, time_budget=self.loop.replan_budget,
-                           placement=placement, held=held, gripper=INTER, automaton_state=self.z, automaton=self.automaton)
+                           placement=placement, held=held, gripper=INTER, automaton_state=self._automaton_position(),
+                           automaton=self.automaton)
         seconds = _time.perf_counter() - t0
         if result.plan is None:
             reason = "violated" if result.status == "no_plan" else "no_plan"
@@ -532,7 +536,7 @@ class TaskLoop(Executor):
             "cause": cause,
             "placement": self._public(seen),
             "held": held,
-            "automaton_state": self.z,
+            "automaton_state": self._automaton_position(json=True),
             "transfers": [t.to_json() for t in plan.transfers],
             "seconds": seconds,
         })
@@ -541,7 +545,7 @@ class TaskLoop(Executor):
         if self.trace is not None:
             self.trace.events.append({"time": self.world.time, "kind": "replan", "cause": cause, "transfers": len(plan.transfers),
                                       "action_index": self.index})
-        self.plan = plan
+        self._adopt(result)
         self._offset = self.index + len(prefix)
         self._node = 0
         self._verify_since = None
@@ -549,6 +553,32 @@ class TaskLoop(Executor):
         if not plan.actions:
             self._follow_plan()
         return StepReport("running", msg, None)
+
+    # ---- what the automaton makes of an observed change (a standing order's loop overrides these) ----
+    def _read_observed(self, letter: frozenset[str], cause: str) -> StepReport | None:
+        """The automaton reads the letter of an observed change: the task may be done by it, or
+        violated; None to replan."""
+        before = self.z
+        self.z = None if before is None else self.automaton.step(before, self.automaton.letter(letter))
+        if self.z is not None and self.z in self.automaton.goal:
+            self.outcome = "done"
+            self.messages.append(f"{cause}: the task is done")
+            return StepReport("done", f"{cause}: the task is done", None)
+        if not self.automaton.can_reach_goal(self.z):
+            return self._stop("violated", f"{cause}: the task can no longer be satisfied; {self._required(before)}")
+        return None
+
+    def _replans_counted(self) -> int:
+        """The replans that count towards :attr:`LoopConfig.replan_limit`."""
+        return len(self.replans)
+
+    def _automaton_position(self, json: bool = False):
+        """Where the automaton is: the state a replan starts from."""
+        return self.z
+
+    def _adopt(self, result: PlanResult) -> None:
+        """Follow the plan of a replan from now on."""
+        self.plan = result.plan
 
     def _required(self, state: int | None) -> str:
         """What the automaton allowed from ``state``: the labels of its edges that keep the task alive."""
