@@ -26,6 +26,7 @@ from core.planning.ltl import Automaton
 from core.robots import Jaco
 from core.scene import Scene
 from studio import fragments
+from studio.campaign_tab import CampaignTab
 from studio.dragging import Dragging
 from studio.editor import SceneDraft
 from studio.editor_panel import build_editor
@@ -35,6 +36,7 @@ from studio.placement import placement_of
 from studio.planning import PlanningJob, PlanningOutcome
 from studio.plots import LivePlots
 from studio.reach_view import ReachView
+from studio.replay_tab import ReplayTab
 from studio.robot_view import RobotView
 from studio.run_state import Event, Phase, Refused, RunStateMachine
 from studio.run_tab import RunTab
@@ -49,6 +51,7 @@ from studio.scene_view import (
     remove_scene,
     set_detailed_look,
 )
+from studio.served import ServedFolders
 from studio.sim_runner import make_runner
 from studio.stage import Stage
 from studio.task_tab import TaskTab
@@ -65,7 +68,7 @@ class Studio:
     """One world, one run, shared by every connected browser tab."""
 
     def __init__(self, server: viser.ViserServer, scene: Scene, speed: float = 1.0,
-                 runner_factory: Callable = make_runner):
+                 runner_factory: Callable = make_runner, served: ServedFolders | None = None):
         if not scene.has_geometry:
             raise ValueError(f"scene {scene.name!r} has no geometry ([robot], [table], location centres): the studio needs them")
         self.server = server
@@ -114,9 +117,15 @@ class Studio:
         self.plots = LivePlots(server.gui, self.ui.plots_tab)
         self.editor = build_editor(server.gui, self.ui.scene_tab, scene)
         self.edits = SceneEdits(self)
+        self.served = served or ServedFolders()
+        """The folders a page may open runs from (studio.served)."""
+        self.replay_tab = ReplayTab(self)
+        self.campaign_tab = CampaignTab(self)
         self._wire()
         self.dragging.wire_gizmos()
         self.edits.wire(self._guard)
+        self.replay_tab.wire(self._guard)
+        self.campaign_tab.wire(self._guard)
         self._update_reach()
         self.editor.show(scene, self.region_centres, self.scene.initial_placement)
         self._set_buttons()
@@ -192,9 +201,6 @@ class Studio:
         set_detailed_look(self.handles, detailed)
         self.robot_view.set_material(self._material())
 
-
-
-
     # ---- the scene ---------------------------------------------------------------------------------
     def page_scene_data(self) -> dict:
         """The scene as the page shows it: the draft with the dragged region centres, the objects'
@@ -255,39 +261,6 @@ class Studio:
         """Decide which locations the arm serves and mark the others (studio.reach_view)."""
         self.reach_view.update(self.scene, self.robot, self.region_centres, only)
         self.editor.show_reach(self.reach_view.verdicts)
-
-
-
-
-
-
-
-
-
-
-
-
-
-    # ---- execution -------------------------------------------------------------------------------
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-    # ---- dragging -------------------------------------------------------------------------------
-
-
-
-
 
     # ---- the page ---------------------------------------------------------------------------------
     def _notify_all(self, text: str, colour: str = "yellow") -> None:
@@ -350,11 +323,14 @@ class Studio:
                     label.text = region_label(self.scene, name, n)
 
     def _frame(self) -> None:
-        live = self.live
-        snap = live.snapshot() if live is not None else self.static_snapshot()
+        live, replay = self.live, self.replay_tab.replay
+        snap = self.replay_tab.snapshot() if replay is not None else live.snapshot() if live is not None else self.static_snapshot()
         with self.server.atomic():
-            self.stage.frame(snap, live is not None, bool(self.ui.show_trail.value), bool(self.ui.show_trunk.value),
+            self.stage.frame(snap, live is not None and replay is None, bool(self.ui.show_trail.value), bool(self.ui.show_trunk.value),
                              {k: bool(cb.value) for k, cb in self.ui.primitives.items()})
+            if replay is not None:  # the replay's own action list, automaton state, plots and ghost
+                self.replay_tab.frame(snap)
+                return
             if snap.action_index != self._last_action:
                 self._last_action = snap.action_index
                 if self.plan is not None and live is not None:

@@ -7,6 +7,10 @@
   callbacks per second) and the rate of websocket messages from the server that carry scene
   updates (frames received per second).
 
+* With ``--replay TRACE`` (and ``--ghost TRACE``), in the same session after the live run: the time
+  from clicking Open run to the replay's first frame in the page, and the same two rates while the
+  replay plays at 1× and while a person scrubs (the slider dragged back and forth).
+
 ``--screenshots DIR`` also saves the README pictures: the scene mid-run (relaxed hold, trunk
 visible), the live plots, the automaton panel, task 4's automaton enlarged to the page, and the
 Scene tab with a location out of the arm's reach. Prints one JSON object (``--json``) or a table.
@@ -55,7 +59,65 @@ def plan_id(page) -> int:
     return int(el.get_attribute("data-plan-id")) if el.count() else -1
 
 
-def measure(url: str, repeats: int, shots: Path | None, width: int, height: int, primitives=()) -> dict:
+OPEN_RUN_JS = """() => new Promise((resolve, reject) => {
+  const btn = [...document.querySelectorAll('button')].find(b => b.textContent.trim() === 'Open run');
+  const done = () => document.querySelector('[data-studio=replay-status][data-kind=replay][data-time]');
+  const before = document.querySelector('[data-studio=replay-status]');
+  if (before) before.dataset.kind = 'stale';
+  const t0 = performance.now();
+  const obs = new MutationObserver(() => { if (done()) { obs.disconnect(); resolve(performance.now() - t0); } });
+  obs.observe(document.body, {childList: true, subtree: true, attributes: true});
+  setTimeout(() => { obs.disconnect(); reject(new Error('no replay frame within 30 s')); }, 30000);
+  btn.click();
+})"""
+
+RAF_START_JS = """() => { window.__raf = {n: 0, t0: performance.now(), on: true};
+  const f = () => { if (!window.__raf.on) return; window.__raf.n++; requestAnimationFrame(f); }; requestAnimationFrame(f); }"""
+RAF_STOP_JS = "() => { window.__raf.on = false; return window.__raf.n * 1000 / (performance.now() - window.__raf.t0); }"
+
+
+def labelled_input(page, label: str):
+    return (page.get_by_text(label, exact=True).locator("xpath=ancestor::div[contains(@class,'mantine-Flex-root')][1]")
+            .locator("input:visible").last)
+
+
+def measure_replay(page, ws_frames: list, trace: str, ghost: str | None, out: dict) -> None:
+    """Open ``trace`` in the Replay tab; the time to its first frame, then the rates playing and scrubbing."""
+    page.get_by_role("tab", name="Replay").click()
+    labelled_input(page, "Run file").fill(trace)
+    times = []
+    for _ in range(3):
+        times.append(page.evaluate(OPEN_RUN_JS))
+    out["replay_open_to_first_frame_ms"] = {"median": round(statistics.median(times), 1), "max": round(max(times), 1)}
+    out["replay_trace_seconds"] = float(page.locator("[data-studio=replay-status]").inner_text().split(" of ")[1].split(" s")[0])
+    if ghost:
+        labelled_input(page, "Ghost file").fill(ghost)
+        page.get_by_role("button", name="Overlay ghost").click()
+        page.locator("[data-studio=replay-status]", has_text="ghost:").wait_for(timeout=20_000)
+    page.get_by_role("button", name="Play", exact=True).click()
+    time.sleep(1.0)
+    n0, t0 = len(ws_frames), time.perf_counter()
+    out["replay_play_render_fps"] = round(page.evaluate(RAF_JS, 4000), 1)
+    out["replay_play_update_frames_per_s"] = round((len(ws_frames) - n0) / (time.perf_counter() - t0), 1)
+    page.get_by_role("button", name="Pause replay").click()
+    track = page.locator(".mantine-Slider-root:visible").first
+    box = track.bounding_box()
+    y = box["y"] + box["height"] / 2
+    page.mouse.move(box["x"] + 4, y)
+    page.mouse.down()
+    page.evaluate(RAF_START_JS)
+    n0, t0 = len(ws_frames), time.perf_counter()
+    for k in range(160):  # four sweeps over the slider, ~25 ms a step
+        frac = (k % 40) / 39 if (k // 40) % 2 == 0 else 1 - (k % 40) / 39
+        page.mouse.move(box["x"] + 4 + frac * (box["width"] - 8), y)
+        time.sleep(0.025)
+    out["replay_scrub_render_fps"] = round(page.evaluate(RAF_STOP_JS), 1)
+    out["replay_scrub_update_frames_per_s"] = round((len(ws_frames) - n0) / (time.perf_counter() - t0), 1)
+    page.mouse.up()
+
+
+def measure(url: str, repeats: int, shots: Path | None, width: int, height: int, primitives=(),
+            replay: str | None = None, ghost: str | None = None) -> dict:
     from playwright.sync_api import sync_playwright
 
     out: dict = {"viewport": [width, height], "plan_latency_ms": {}, "renderer": "SwiftShader (software WebGL)"}
@@ -89,6 +151,13 @@ def measure(url: str, repeats: int, shots: Path | None, width: int, height: int,
         n0, t0 = len(ws_frames), time.perf_counter()
         out["run_render_fps"] = round(page.evaluate(RAF_JS, 4000), 1)
         out["run_update_frames_per_s"] = round((len(ws_frames) - n0) / (time.perf_counter() - t0), 1)
+        if replay is not None:
+            measure_replay(page, ws_frames, replay, ghost, out)
+            if shots is not None:
+                shots.mkdir(parents=True, exist_ok=True)
+                replay_screenshot(page, shots)
+            browser.close()
+            return out
         if shots is not None:
             shots.mkdir(parents=True, exist_ok=True)
             close = page.locator(".mantine-Notification-closeButton")
@@ -137,6 +206,21 @@ def measure(url: str, repeats: int, shots: Path | None, width: int, height: int,
     return out
 
 
+def replay_screenshot(page, shots: Path) -> None:
+    """The README picture: the replay at its failure (Jump to the failure mark), the ghost's arm beside."""
+    close = page.locator(".mantine-Notification-closeButton")
+    for _ in range(close.count()):
+        close.first.click()
+    labelled_input(page, "Jump to").click()
+    option = page.get_by_role("option").filter(has_text="failure")
+    if option.count():
+        option.first.click()
+    page.get_by_role("tab", name="Plots").click()
+    page.mouse.move(700, 120)
+    time.sleep(2.0)
+    page.screenshot(path=str(shots / "studio-replay.png"))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m studio.measure", description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeats", type=int, default=5, help="Plan presses per task (median reported)")
@@ -145,18 +229,29 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--screenshots", type=Path, default=None, help="save the README screenshots here")
     ap.add_argument("--size", default="1600x900", help="browser viewport WxH")
     ap.add_argument("--primitives", action="store_true", help="show the z-axis cylinder, centre line and line-cone during the run")
+    ap.add_argument("--replay", default=None, help="also measure a replay of this trace (after the live run, same session); "
+                    "with --screenshots: studio-replay.png only")
+    ap.add_argument("--ghost", default=None, help="overlay this second trace on the measured replay")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     w, h = (int(v) for v in args.size.lower().split("x"))
-    with studio_process("--speed", args.speed, "--regions", args.regions) as (url, _proc):
+    served = [a for path, flag in ((args.replay, "--replay"), (args.ghost, "--ghost")) if path for a in (flag, path)]
+    replay = str(Path(args.replay).resolve()) if args.replay else None
+    ghost = str(Path(args.ghost).resolve()) if args.ghost else None
+    with studio_process("--speed", args.speed, "--regions", args.regions, *served) as (url, _proc):
         out = measure(url, args.repeats, args.screenshots, w, h,
-                      PRIMITIVE_LABELS if args.primitives else ())
+                      PRIMITIVE_LABELS if args.primitives else (), replay, ghost)
     if args.json:
         print(json.dumps(out))
     else:
         print(f"viewport {w}x{h}, {out['renderer']}")
         print(f"render rate idle {out['idle_render_fps']} fps, during a run {out['run_render_fps']} fps; "
               f"scene updates received during a run {out['run_update_frames_per_s']} per s")
+        if "replay_open_to_first_frame_ms" in out:
+            print(f"replay of a {out['replay_trace_seconds']:g} s trace: Open run -> first frame "
+                  f"{out['replay_open_to_first_frame_ms']['median']} ms median; render rate playing {out['replay_play_render_fps']} fps, "
+                  f"scrubbing {out['replay_scrub_render_fps']} fps; scene updates received playing "
+                  f"{out['replay_play_update_frames_per_s']} per s, scrubbing {out['replay_scrub_update_frames_per_s']} per s")
         for task, v in out["plan_latency_ms"].items():
             print(f"{task}: Plan pressed -> plan shown {v['median']} ms median, {v['max']} ms max")
     return 0

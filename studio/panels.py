@@ -80,6 +80,8 @@ class Panels:
     """The Scene tab: :func:`studio.editor_panel.build_editor` fills it."""
     relax: viser.GuiDropdownHandle = None
     """Relax level of the next run (``core.control.actions.RELAX_LEVELS``): the thesis's one relaxed step, or all."""
+    tabs: object = None
+    """The main panel's tab group (the Replay tab is added to it: :mod:`studio.timeline_view`)."""
     person: dict = field(default_factory=dict)
     """The Run tab's "A person moves" controls: ``object`` and ``to`` dropdowns, ``move`` button
     (what a drag does, to an exact place: during a run the task loop replans)."""
@@ -158,5 +160,5 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
         preset, sentence, formula, task_error, propositions, prune, plan, cancel, progress, planning_text, plan_view,
         run, pause, step, reset, speed_dd, run_status, replan, downloads,
         regions, show_trunk, show_trail, drag_mode, rich_lighting, detailed_look, prims,
-        show_pruned, automaton, plots_tab, scene_tab, relax=relax, person=person,
+        show_pruned, automaton, plots_tab, scene_tab, relax=relax, tabs=tabs, person=person,
     )

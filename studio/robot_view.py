@@ -98,8 +98,11 @@ def pose_of(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 class RobotView:
     """The robot in the viewer: one frame per link, meshes as its children."""
 
-    def __init__(self, api: viser.SceneApi, robot: Jaco, root: str = "/robot", material: str = "toon3"):
+    def __init__(self, api: viser.SceneApi, robot: Jaco, root: str = "/robot", material: str = "toon3",
+                 colour: tuple[int, int, int] | None = None, opacity: float | None = None):
+        """``colour`` and ``opacity`` draw every link alike (the replay's translucent ghost arm)."""
         self.robot = robot
+        self.root = root
         self.frames: dict[str, viser.FrameHandle] = {}
         self.meshes: list[viser.MeshHandle] = []
         visuals = urdf_visuals(robot.urdf_path)
@@ -118,13 +121,21 @@ class RobotView:
                 f"{root}/{v.link}/mesh{i}",
                 verts,
                 faces,
-                color=RING_COLOUR if v.mesh.startswith("ring") else ROBOT_COLOUR,
+                color=colour or (RING_COLOUR if v.mesh.startswith("ring") else ROBOT_COLOUR),
+                opacity=opacity,
                 wxyz=wxyz,
                 position=pos,
                 cast_shadow=False,
                 receive_shadow=False,
                 material=material,
             ))
+
+    def remove(self) -> None:
+        """Take the robot off the page."""
+        for frame in self.frames.values():
+            frame.remove()
+        self.frames.clear()
+        self.meshes.clear()
 
     def set_material(self, material: str) -> None:
         """``standard`` (PBR) or ``toon3`` (cheaper to shade in software WebGL) for every link mesh."""

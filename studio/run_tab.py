@@ -68,6 +68,7 @@ class RunTab:
         if not self.studio.machine.allows(Event.RUN):
             self.studio.machine.fire(Event.RUN)  # raises Refused with the reason
         live = self.ensure_live()
+        self.studio.replay_tab.close()  # the live view takes the stage back
         self.studio.machine.fire(Event.RUN)
         live.run()
         self.studio._say_run("running", f"at {self.studio.speed:g}× real time")
@@ -76,6 +77,7 @@ class RunTab:
         if not self.studio.machine.allows(Event.STEP):
             self.studio.machine.fire(Event.STEP)
         live = self.ensure_live()
+        self.studio.replay_tab.close()
         self.studio.machine.fire(Event.STEP)
         live.step_action()
         self.studio._say_run("stepping", "one action")
