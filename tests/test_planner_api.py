@@ -131,5 +131,5 @@ def test_cancel_from_another_thread_and_progress(scene):
 
 def test_progress_reports_the_explored_count(scene):
     seen = []
-    res = plan_task(scene, THESIS_TASKS[4], heuristic=False, progress=seen.append)
+    res = plan_task(scene, THESIS_TASKS[4], time_budget=None, heuristic=False, progress=seen.append)
     assert res.status == "plan" and seen and seen == sorted(seen) and seen[-1] == res.stats["explored"]
