@@ -77,7 +77,8 @@ import numpy as np
 
 from core.control.geometry import Plane
 from core.control.params import ConstraintParams
-from core.robots import EndEffector, pointing_down
+from core.robots import EndEffector, describe, pointing_down
+from core.robots.jaco import JACO
 from core.scene.packing import initial_layout
 from core.steps import ActionKind
 
@@ -266,32 +267,42 @@ def face_yaw(object_yaw: float, current: float) -> float:
     return float(object_yaw + k * np.pi / 2.0)
 
 
-FINGER_REACH = 0.103
+FINGER_REACH = JACO.gripper.reach
 """How far (m) the open finger pads reach from the end-effector along the closing direction (the
-frame's y axis), measured on the MuJoCo model's pads; a cuboid's half-diagonal farther is clear."""
-FINGER_BAND = 0.014
-"""Half width (m) of a finger pad across the closing direction."""
+frame's y axis), measured on the MuJoCo model's pads; a cuboid's half-diagonal farther is clear (the
+Jaco's: every arm's is its description's ``[gripper] reach``, :func:`fingers`)."""
+FINGER_BAND = JACO.gripper.band
+"""Half width (m) of a finger pad across the closing direction (``[gripper] band``)."""
 
 
-def finger_clearance(yaw: float, centre, neighbours, size: float) -> float:
+def fingers(scene) -> tuple[float, float]:
+    """(reach, band) of the open finger pads of the arm of ``scene`` (its description's gripper)."""
+    g = describe(scene.robot.model).gripper if scene.robot is not None else JACO.gripper
+    return g.reach, g.band
+
+
+def finger_clearance(yaw: float, centre, neighbours, size: float, pads: tuple[float, float] = (FINGER_REACH, FINGER_BAND)) -> float:
     """How far the nearest neighbour keeps from the open fingers of a gripper pointing down at ``yaw``
     above ``centre``: the least distance across the closing axis of the neighbours within the fingers'
-    reach along it, less the band the pads and a footprint (half-diagonal) need; inf when none is near."""
+    reach along it, less the band the pads and a footprint (half-diagonal) need; inf when none is near.
+    ``pads`` is the gripper's (reach, band), :func:`fingers`."""
+    reach, band = pads
     f = np.array([-np.sin(yaw), np.cos(yaw)])  # the closing direction: the y axis of pointing_down(yaw)
     v = np.asarray(neighbours, dtype=float).reshape(-1, 2) - np.asarray(centre, dtype=float)[:2]
     r = size * np.sqrt(2.0) / 2.0
     along, across = np.abs(v @ f), np.abs(v @ np.array([-f[1], f[0]]))
-    near = along < FINGER_REACH + r
-    return float(np.min(across[near]) - FINGER_BAND - r) if near.any() else np.inf
+    near = along < reach + r
+    return float(np.min(across[near]) - band - r) if near.any() else np.inf
 
 
-def clear_yaw(candidates, current: float, centre, neighbours, size: float) -> float:
+def clear_yaw(candidates, current: float, centre, neighbours, size: float,
+              pads: tuple[float, float] = (FINGER_REACH, FINGER_BAND)) -> float:
     """Among ``candidates`` the yaw whose open fingers keep farthest from the neighbours (ours, issue 9);
     all that keep clear (or tie within 1 mm) go by the least turn from ``current``."""
     candidates = list(candidates)
     if not len(neighbours):
         return min(candidates, key=lambda y: abs(_turn(y, current)))
-    score = {y: min(finger_clearance(y, centre, neighbours, size), 0.05) for y in candidates}
+    score = {y: min(finger_clearance(y, centre, neighbours, size, pads), 0.05) for y in candidates}
     best = max(score.values())
     return min((y for y in candidates if score[y] >= best - 1e-3), key=lambda y: abs(_turn(y, current)))
 
@@ -300,10 +311,10 @@ def _turn(yaw: float, current: float) -> float:
     return float((yaw - current + np.pi) % (2 * np.pi) - np.pi)
 
 
-def landing_yaw(current: float, centre, neighbours, size: float) -> float:
+def landing_yaw(current: float, centre, neighbours, size: float, pads: tuple[float, float] = (FINGER_REACH, FINGER_BAND)) -> float:
     """The yaw to put a held cuboid down with at ``centre``: within 90° of ``current`` (5° steps), the
     fingers opening away from the neighbours (:func:`clear_yaw`)."""
-    return clear_yaw(current + np.radians(np.arange(-90, 91, 5)), current, centre, neighbours, size)
+    return clear_yaw(current + np.radians(np.arange(-90, 91, 5)), current, centre, neighbours, size, pads)
 
 
 def neighbour_centres(world: "WorldState", centre, skip=(), within: float = 0.25) -> np.ndarray:
@@ -327,7 +338,8 @@ def pose_target(kind: ActionKind, obj: str, location: str, world: WorldState, sc
         base, top = world.object_base(obj), world.object_top(obj)
         here, oy = ee_yaw(start.rotation), world.object_yaw(obj)
         faces = [face_yaw(oy, here) + k * np.pi / 2.0 for k in (0, 1, -1, 2)]
-        rot = pointing_down(clear_yaw(faces, here, base, neighbour_centres(world, base, skip=(obj,)), world.object_size))
+        rot = pointing_down(clear_yaw(faces, here, base, neighbour_centres(world, base, skip=(obj,)), world.object_size,
+                                      fingers(scene)))
         if kind is ActionKind.PRE_MOVE:
             return np.array([base[0], base[1], top[2] + spec.approach_height]), rot
         return np.array([base[0], base[1], base[2] + spec.grasp_height]), rot

@@ -29,6 +29,7 @@ among the resting ones: its guard, the free disk it lands in, the yaw it lands w
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -56,7 +57,7 @@ from core.control.params import ConstraintParams, ControllerParams
 from core.control.qp import ControlQP
 from core.control.regions_of_interest import FREE_SPACE, RegionsOfInterest
 from core.control.step_result import STATUSES, SignedDistances, StepResult  # noqa: F401 (STATUSES: re-exported)
-from core.robots import Jaco, pointing_down
+from core.robots import Arm, pointing_down
 from core.steps import ActionKind, ExecutedAction
 
 __all__ = ["MotionController", "StepResult", "WorldState", "ControlError", "RegionFull"]
@@ -66,16 +67,27 @@ ACCELERATION_WIDENING = (1.0, 3.0, 10.0, None)
 
 
 class MotionController:
-    """Table 4.1 controller for the Jaco in ``scene``; ``begin`` an action, then ``step`` every period."""
+    """Table 4.1 controller for the arm of ``scene``; ``begin`` an action, then ``step`` every period.
 
-    def __init__(self, scene, robot: Jaco | None = None, constraint_params: ConstraintParams | None = None,
+    The arm's description sets the defaults the tables leave to the robot: the robot-axis cylinder's
+    radius (``ConstraintParams.axis_radius``), the acceleration bound (``ControllerParams.max_acceleration``
+    None) and the posture objective's weight (:meth:`_posture`)."""
+
+    def __init__(self, scene, robot: Arm | None = None, constraint_params: ConstraintParams | None = None,
                  params: ControllerParams | None = None):
         if not scene.has_geometry:
             raise ControlError(f"scene {scene.name!r} has no robot/table geometry: the controller needs the [robot] and [table] sections")
         self.scene = scene
-        self.robot = robot or Jaco.from_scene(scene)
-        self.cp = constraint_params or ConstraintParams()
-        self.params = params or ControllerParams()
+        self.robot = robot or Arm.from_scene(scene)
+        description = self.robot.description
+        self.cp = constraint_params or ConstraintParams(axis_radius=description.axis_radius)
+        params = params or ControllerParams()
+        if params.max_acceleration is None:
+            params = dataclasses.replace(params, max_acceleration=description.acceleration)
+        self.params = params
+        self.dof = n = self.robot.dof
+        self.posture_weight, self.posture_gain = description.posture_weight, description.posture_gain
+        self._posture_target = self.robot.centre
         self.object_radius = scene.object_size * np.sqrt(2.0) / 2.0  # R of Table 6.2 (0.0566 for l = 0.08)
         self.action: ExecutedAction | None = None
         self.spec: ActionSpec | None = None
@@ -89,7 +101,7 @@ class MotionController:
         self.steps = 0
         self._world: WorldState | None = None
         self._qp: ControlQP | None = None
-        self._qdot_prev = np.zeros(6)  # last commanded joint velocity, kept across actions
+        self._qdot_prev = np.zeros(n)  # last commanded joint velocity, kept across actions
         self._cylinder_poses = self._guard_poses = None  # the object poses last read (bytes), _refresh
         self.landing = LandingPlanner(scene, self.cp)
         """The held object among the resting ones: its guard, where it lands (:mod:`core.control.landing`)."""
@@ -149,11 +161,11 @@ class MotionController:
             self.constraints += builders[family]()
         self._turn_yaw = self.landing.turn(then, ee, world) if spec.objective == "pose" and spec.turn_for_landing else None
         if spec.objective == "pose":
-            self.objective = PoseObjective(*self._pose_target(world, ee))
+            self.objective = PoseObjective(*self._pose_target(world, ee), dof=self.dof)
         else:  # a relaxed step: distance to its plane, or a crossing of it
             self.objective, self._crossing = regions.objective(ee, world, self._spot)
         n_rows = sum(c.n_rows for c in self.constraints)
-        self._qp = ControlQP(n_rows, solver=self.params.solver)
+        self._qp = ControlQP(n_rows, self.dof, solver=self.params.solver)
         self._slices = []
         i = 0
         for c in self.constraints:
@@ -187,10 +199,10 @@ class MotionController:
         self._prev = [0.0] * self.objective.size  # task error at the last step (plain floats: a few, every step)
         self._track_motion = spec.objective == "plane"  # a relaxed step stalls only when the end-effector stays too
         self._prev_position = [0.0, 0.0, 0.0]
-        self._regularise = (self.params.damping + self.params.smoothing) * np.eye(6)
+        self._regularise = (self.params.damping + self.params.smoothing + self.posture_weight) * np.eye(self.dof)
         # per-step constants as arrays: numpy takes a Python float argument at a cost (~0.3 us a call)
         p = self.params
-        self._gain = np.full(6, float(p.gain))
+        self._gain = np.full(self.dof, float(p.gain))
         self._widened_dv = [None if w is None else w * p.max_acceleration * p.period for w in ACCELERATION_WIDENING]
         # what this action's QP may take for granted, and what a step reads (bound once)
         qp.box_ready = self._box is not None and self._box.finite  # JointBox writes the box as the QP takes it
@@ -325,7 +337,7 @@ class MotionController:
             raise ControlError("step() before begin(): start an action first")
         if self.objective is None:
             self._qdot_prev[:] = 0.0
-            return StepResult(np.zeros(6), "converged", 0.0, {}, f"{self.action}: gripper action, the arm does not move")
+            return StepResult(np.zeros(self.dof), "converged", 0.0, {}, f"{self.action}: gripper action, the arm does not move")
         qp = self._qp
         p, objective, regularise, gain, views, twist = self._step_reads
         q = np.asarray(q, dtype=float)
@@ -341,6 +353,8 @@ class MotionController:
         np.multiply(g, gain, out=g)  # g = eta J^T x~
         if p.smoothing:  # + mu ||qdot - qdot_prev||^2
             g -= p.smoothing * self._qdot_prev
+        if self.posture_weight:  # a redundant arm: joint centring in the task's null space
+            g += self._posture(q, J)
         for rows, G, lo, hi in views:
             rows(ee, G, lo, hi)
         twist.dot(ee.jacobian, out=qp.W)
@@ -362,7 +376,7 @@ class MotionController:
         distances = SignedDistances(self._labels, self._distance_values.tolist())
         if res.status != "solved":
             why = self._infeasibility() if res.status == "infeasible" else res.message
-            return StepResult(np.zeros(6), res.status, norm, distances, f"{self.action}: QP {res.status} at step {self.steps}: {why}")
+            return StepResult(np.zeros(self.dof), res.status, norm, distances, f"{self.action}: QP {res.status} at step {self.steps}: {why}")
         self._qdot_prev[:] = res.x
         status, message = self._stop(e, norm, ee)
         return StepResult(res.x, status, norm, distances, message)  # res.x is the QP's own copy
@@ -396,6 +410,17 @@ class MotionController:
             return "stalled", (f"{self.action}: no convergence within {p.max_steps * p.period:.0f} s (task error {norm:.4f}); "
                                f"{self._blocking()}{self._placing()}")
         return "running", ""
+
+    def _posture(self, q: np.ndarray, J: np.ndarray) -> np.ndarray:
+        """The posture objective's part of g (ours, in the spirit of pink's ``PostureTask``): w ||qdot +
+        k N (q - q_c)||^2 with q_c the middle of the joint ranges (:attr:`Arm.centre`), w the description's
+        ``posture_weight`` (low), k its ``posture_gain`` (1/s) and N = I - J^+ J the task Jacobian's null
+        space, so the centring never pulls against the task (which converges as without it) and only
+        chooses among the joint motions it leaves free (there at about k (q - q_c), since lambda << w): the
+        elbow of the 7-DoF Panda neither drifts to its limits nor folds. H takes w I."""
+        e = q - self._posture_target
+        Je = J @ e
+        return self.posture_weight * self.posture_gain * (e - J.T @ np.linalg.solve(J @ J.T + 1e-9 * np.eye(len(J)), Je))
 
     def distances(self) -> dict[str, float]:
         """Signed distances guarded by the active constraints at the last step (positive = safe)."""

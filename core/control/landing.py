@@ -178,7 +178,8 @@ class LandingPlanner:
 
     def yaw(self, spot: FreeSpot, ee, world: WorldState) -> float:
         """The yaw to put the held object down with in ``spot`` (:func:`core.control.actions.landing_yaw`)."""
-        return A.landing_yaw(A.ee_yaw(ee.rotation), spot.center, A.neighbour_centres(world, spot.center), world.object_size)
+        return A.landing_yaw(A.ee_yaw(ee.rotation), spot.center, A.neighbour_centres(world, spot.center), world.object_size,
+                             A.fingers(self.scene))
 
     def turn(self, then: ExecutedAction | None, ee, world: WorldState) -> float | None:
         """The yaw the relaxed hold ``then`` lands with when it goes into a region that holds objects (None

@@ -25,10 +25,10 @@ class PoseObjective:
     kind = "pose"
     size = 6
 
-    def __init__(self, position: np.ndarray, rotation: np.ndarray, weights=None):
+    def __init__(self, position: np.ndarray, rotation: np.ndarray, weights=None, dof: int = 6):
         self.error = np.zeros(6)
         self.weights = None if weights is None else np.asarray(weights, dtype=float).reshape(6, 1)
-        self._J = np.zeros((6, 6))
+        self._J = np.zeros((6, dof))
         self.set_target(position, rotation)
 
     def set_target(self, position: np.ndarray, rotation: np.ndarray) -> None:
@@ -56,10 +56,10 @@ class PlaneDistanceObjective:
 
     kind = "plane"
 
-    def __init__(self, plane: Plane, desired: float = 0.0, rotation: np.ndarray | None = None):
+    def __init__(self, plane: Plane, desired: float = 0.0, rotation: np.ndarray | None = None, dof: int = 6):
         self.size = 1 if rotation is None else 4
         self.error = np.zeros(self.size)
-        self._J = np.zeros((self.size, 6))
+        self._J = np.zeros((self.size, dof))
         self.desired = float(desired)
         self._rot_t = None if rotation is None else np.asarray(rotation, dtype=float).reshape(3, 3).T.copy()
         self.set_plane(plane)

@@ -96,7 +96,7 @@ class ControllerParams:
     max_steps: int = 12_000  # time limit per action: 60 s of 5 ms steps (ours)
     solver: str = "osqp"  # "osqp" (default, the thesis's design) or "daqp"
     smoothing: float = 0.0  # mu of mu ||qdot - qdot_prev||^2 added to eq. (4.1) (ours)
-    max_acceleration: float = 10.0  # rad/s^2 bound on |qdot - qdot_prev| / T, 0 = none (ours)
+    max_acceleration: float | None = None  # rad/s^2 bound on |qdot - qdot_prev| / T, 0 = none, None = the robot's (ours; 10)
     relax: str = "all"  # "place": the thesis's one relaxed step; "all": Table 4.1's relaxed column (ours, §7.2)
 
     def stability(self, objective_kind: str) -> float:

@@ -38,7 +38,7 @@ from core.control.geometry import ConeTrunk, Plane, PyramidTrunk
 from core.control.landing import LandingPlanner
 from core.control.objectives import PlaneDistanceObjective, PoseObjective
 from core.control.params import ConstraintParams, ControllerParams
-from core.robots import Jaco, pointing_down
+from core.robots import Arm, pointing_down
 from core.scene.packing import FreeSpot
 from core.steps import ActionKind, ExecutedAction
 
@@ -60,9 +60,9 @@ class RelaxedRegion:
 
 
 class RegionsOfInterest:
-    """The relaxed steps' geometry for the Jaco ``robot`` in ``scene``; :meth:`begin` an action first."""
+    """The relaxed steps' geometry for the arm ``robot`` in ``scene``; :meth:`begin` an action first."""
 
-    def __init__(self, scene, robot: Jaco, cp: ConstraintParams, params: ControllerParams, landing: LandingPlanner):
+    def __init__(self, scene, robot: Arm, cp: ConstraintParams, params: ControllerParams, landing: LandingPlanner):
         self.scene, self.robot, self.cp, self.params, self.landing = scene, robot, cp, params, landing
         self.action: ExecutedAction | None = None
         self.spec: ActionSpec | None = None
@@ -185,8 +185,8 @@ class RegionsOfInterest:
             # the end-effector sideways along the flat trunk towards a neighbour.
             yaw = self.landing.yaw(spot, ee, world) if spot is not None else A.ee_yaw(ee.rotation)
             rotation = ee.rotation.copy() if relaxation.keep_tilt else pointing_down(yaw)
-            return PlaneDistanceObjective(self.plane(world, ee), rotation=rotation), None
-        return PlaneDistanceObjective(self.plane(world, ee)), None
+            return PlaneDistanceObjective(self.plane(world, ee), rotation=rotation, dof=self.robot.dof), None
+        return PlaneDistanceObjective(self.plane(world, ee), dof=self.robot.dof), None
 
     def crossing_objective(self, ee, world: WorldState, crossing) -> PoseObjective:
         """A crossing step's objective (ours): a pose heading for :meth:`heading`, at least
@@ -198,7 +198,7 @@ class RegionsOfInterest:
         rotation = ee.rotation.copy() if relaxation.keep_tilt else pointing_down(A.ee_yaw(ee.rotation))
         heading = self.heading(ee, world)
         heading[2] = max(heading[2], abs(crossing.offset) + self.cp.clear_margin)
-        return PoseObjective(heading, rotation, weights=(1.0, 1.0, w, w, w, w))
+        return PoseObjective(heading, rotation, weights=(1.0, 1.0, w, w, w, w), dof=self.robot.dof)
 
     def heading(self, ee, world: WorldState) -> np.ndarray:
         """Where a crossing step heads (ours): the position the step after it goes to, so the base joint

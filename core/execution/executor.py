@@ -45,7 +45,7 @@ from core.control.controller import (
 )
 from core.control.geometry import PyramidTrunk
 from core.execution.trace import Trace
-from core.robots import DOWN, Jaco
+from core.robots import DOWN, Arm
 from core.scene import INTER, Scene
 from core.sim.world import SimWorld
 from core.steps import ActionKind, ExecutedAction
@@ -246,7 +246,7 @@ class Executor:
         self.scene = scene
         self.actions = list(actions)
         self.world = world or SimWorld(scene)
-        self.robot: Jaco = controller.robot if controller is not None else Jaco.from_scene(scene)
+        self.robot: Arm = controller.robot if controller is not None else Arm.from_scene(scene)
         self.controller = controller or MotionController(scene, self.robot)
         self.config = config
         self.dt = self.world.config.control_period
@@ -425,7 +425,7 @@ class Executor:
     def _gripper_step(self, action: ExecutedAction) -> StepReport:
         self.last = None
         self._sample({})
-        self.world.control_step(np.zeros(6))
+        self.world.control_step(np.zeros(self.robot.dof))
         self.records[-1].steps += 1
         if self.world.time + 1e-9 < self._phase_end and not self._released(action):
             return StepReport("running", "", self.index)
@@ -580,6 +580,7 @@ class Executor:
             "joint_lower": [float(x) if math.isfinite(x) else None for x in self.robot.lower],
             "joint_upper": [float(x) if math.isfinite(x) else None for x in self.robot.upper],
             "joint_names": list(self.robot.joint_names),
+            "robot": self.robot.description.name,
             "cone_limit": float(cp.cone_angle),
             "control_period": self.dt,
             "robot_base": [float(x) for x in s.robot.base],

@@ -392,7 +392,7 @@ class TaskLoop(Executor):
     def _hold_still(self) -> None:
         """One control period with the arm still (recorded in the trace)."""
         self._sample({})
-        self.world.control_step(np.zeros(6))
+        self.world.control_step(np.zeros(self.world.dof))
 
     def _verify(self) -> StepReport:
         """All actions done: hold still until the objects settle, then the end is judged."""

@@ -57,7 +57,7 @@ class Trace:
 
     # ---- recording -------------------------------------------------------------------------------
     def append(self, sample: dict) -> None:
-        """Add one sample: ``time``, ``q`` (6), ``ee_position`` (3), ``ee_rotation`` (3x3),
+        """Add one sample: ``time``, ``q`` (the arm's dof), ``ee_position`` (3), ``ee_rotation`` (3x3),
         ``action_index``, ``distances`` ({label: m}), ``cone_angle`` (rad), ``objects``
         ({name: (pos, quat)}), ``gripper_closed``, ``held`` (name or None), ``regions`` ({loc: centre})."""
         if self._arrays is not None and not self._rows and len(self._arrays.get("time", ())):
@@ -76,7 +76,7 @@ class Trace:
     # ---- columns -----------------------------------------------------------------------------------
     @property
     def arrays(self) -> dict[str, np.ndarray]:
-        """Column arrays: time (N), q (N,6), ee_position (N,3), ee_rotation (N,3,3), action_index (N),
+        """Column arrays: time (N), q (N, dof), ee_position (N,3), ee_rotation (N,3,3), action_index (N),
         cone_angle (N), gripper_closed (N), held (N, index into objects or -1), object_position
         (N,k,3), object_quaternion (N,k,4), region_center (N,m,3), and ``d:<label>`` (N) per constraint."""
         if self._arrays is None:
@@ -90,7 +90,7 @@ class Trace:
         n = len(rows)
         out = {
             "time": np.array([r["time"] for r in rows], dtype=float),
-            "q": np.array([r["q"] for r in rows], dtype=float).reshape(n, 6),
+            "q": np.array([r["q"] for r in rows], dtype=float).reshape(n, len(self.meta.get("joint_names", ())) or 6),
             "ee_position": np.array([r["ee_position"] for r in rows], dtype=float).reshape(n, 3),
             "ee_rotation": np.array([r["ee_rotation"] for r in rows], dtype=float).reshape(n, 3, 3),
             "action_index": np.array([r["action_index"] for r in rows], dtype=int),

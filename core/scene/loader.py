@@ -18,6 +18,7 @@ from typing import Callable
 
 import numpy as np
 
+from core.scene.arms import arm_data, arm_names, stroke_refusal
 from core.scene.model import (
     INTER,
     REGION_SHAPES,
@@ -286,13 +287,17 @@ def _with_geometry(scene: Scene, data: dict, r: _Reader) -> Scene:
     rd = r.table(data, "robot")
     r.unknown(rd, "robot", {"model", "base", "yaw", "home", "inter", "grasp_height", "approach_height"})
     model = r.string(rd, "robot.model", default="kinova")
-    if model != "kinova":
-        r.fail("robot.model", f"unknown robot {model!r}; valid: kinova")
+    arm = arm_data(model)
+    if arm is None:
+        r.fail("robot.model", f"unknown robot {model!r}; valid: {', '.join(arm_names())}")
+    refusal = stroke_refusal(arm, {o.name: o.size for o in scene.objects})
+    if refusal:
+        r.fail("robot.model", refusal)
     robot = RobotSpec(
         model=model,
         base=r.vector(rd, "robot.base", 3, default=[0, 0, 0]),
         yaw=r.number(rd, "robot.yaw", default=0.0),
-        home=r.vector(rd, "robot.home", 6),
+        home=r.vector(rd, "robot.home", arm.dof) if "home" in rd else None,  # None: found by IK (core.robots.fit)
         inter=r.vector(rd, "robot.inter", 3),
         grasp_height=r.number(rd, "robot.grasp_height", positive=True),
         approach_height=r.number(rd, "robot.approach_height", positive=True),

@@ -93,12 +93,13 @@ class ConstraintPlane:
 
 @dataclass(frozen=True)
 class RobotSpec:
-    """Where the Jaco stands and the scene-level poses of Fig. 3.5."""
+    """Which arm (a description of ``core/robots/``), where it stands and the scene-level poses of
+    Fig. 3.5; ``home`` None: found by inverse kinematics (:func:`core.robots.fit.fit_scene`)."""
 
     model: str
     base: np.ndarray
     yaw: float
-    home: np.ndarray
+    home: np.ndarray | None
     inter: np.ndarray
     grasp_height: float
     approach_height: float

@@ -1,20 +1,8 @@
 """The assistive scene as a MuJoCo world (thesis §6.2, Fig. 6.1), built in code.
 
-The Jaco comes from the same ``kinova_description/robots/kinova.urdf`` of example-robot-data that the
-controller's Pinocchio model reads: its ``.dae`` meshes are converted once into the cache
-(:mod:`core.sim.meshes`), the URDF is parsed by :func:`mujoco.MjSpec.from_string` and then edited:
-
-* the two finger joints, fixed in the URDF, become actuated hinges (armature and damping keep the
-  10 g finger links stable), coupled so the gripper closes symmetrically; each distal tip joint
-  becomes a hinge that flexes with its finger (``SimConfig.tip_coupling``, the Jaco's fingers are
-  underactuated) so the tips close flat on a cuboid's faces;
-* the finger collision meshes are replaced by one box per finger tip, fitted to the inner face of the
-  tip mesh (a far better gripper than the meshes' convex hulls); the proximal finger links do not
-  collide;
-* arm links collide with the manipulated objects only, never with each other or the table;
-* each arm joint gets a position servo and a velocity servo (``tau = kp (q_ref - q) + kv (qdot_ref -
-  qdot)``) so the arm tracks the integrated controller velocities; every robot body is gravity
-  compensated.
+The arm is the scene's robot model (``[robot] model``, its description in ``core/robots/``), built
+by :mod:`core.sim.robot` from the same URDF of example-robot-data that the controller's Pinocchio
+model reads, its gripper by :mod:`core.sim.grippers`.
 
 The table, walls and seat are static boxes from the scene, the cuboids are free bodies resting on the
 table and the regions are visual only (mocap bodies, so they can move: the scene is reactive).
@@ -24,41 +12,29 @@ World frame: origin at the robot base on the table top, z up (``scenes/assistive
 
 from __future__ import annotations
 
-import math
-import re
+import dataclasses
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-import trimesh
 
+from core.robots import describe
+from core.robots.fit import fit_scene
+from core.robots.jaco import JACO
 from core.scene import Scene
 from core.scene.packing import initial_layout
-from core.sim.meshes import converted_meshes, robot_urdf
+from core.sim.collision import ARM, COLLIDES, FINGER, OBJECT, STATIC  # noqa: F401 (ARM, FINGER: re-exported)
+from core.sim.robot import EE_SITE, edit_robot, pad_geoms_of, robot_spec
 
-ARM_JOINTS = tuple(f"j2s6s200_joint_{i}" for i in range(1, 7))
-FINGER_LINKS = ("j2s6s200_link_finger_1", "j2s6s200_link_finger_2")
-FINGER_TIPS = ("j2s6s200_link_finger_tip_1", "j2s6s200_link_finger_tip_2")
-FINGER_JOINTS = ("j2s6s200_joint_finger_1", "j2s6s200_joint_finger_2")
-TIP_JOINTS = ("j2s6s200_joint_finger_tip_1", "j2s6s200_joint_finger_tip_2")
-ROBOT_ROOT = "base"
-HAND_LINK = "j2s6s200_link_6"
-EE_BODY = "j2s6s200_end_effector"
-EE_SITE = "end_effector"
-
-# Collision groups (contype / conaffinity bits).
-STATIC, OBJECT, ARM, FINGER = 1, 2, 4, 8
-_COLLIDES = {  # name: (contype, conaffinity)
-    "static": (STATIC, OBJECT | FINGER),
-    "object": (OBJECT, STATIC | OBJECT | ARM | FINGER),
-    "arm": (ARM, OBJECT),
-    "finger": (FINGER, STATIC | OBJECT),
-}
+_COLLIDES = COLLIDES
+ARM_JOINTS = JACO.arm_joints
+"""The Jaco's (tests and older callers); a world reads its own robot's description."""
+FINGER_JOINTS = JACO.gripper.joints
 
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Physics and servo parameters of the simulated Jaco and cuboids.
+    """Physics and servo parameters of the simulated arm and cuboids.
 
     Joint-space servos: ``tau = arm_kp (q_ref - q) + arm_kv (qdot_ref - qdot)`` (torque limited by the
     URDF efforts). Contacts between fingers and cuboids use elliptic friction cones with torsional
@@ -75,18 +51,19 @@ class SimConfig:
     max_lead: float | None = None
     """Largest servo set-point lead |q_ref - q| (rad) kept between control periods; None: unbounded
     integration of the commanded velocities."""
-    finger_kp: float = 4.0
-    finger_force: float = 1.5
-    """Finger actuator torque limit (N m): sets the squeeze of a closed gripper."""
-    finger_armature: float = 0.002
-    finger_damping: float = 0.05
-    finger_open: float = 0.0
-    finger_closed: float = 1.51
-    tip_coupling: float = 0.6
-    """Tip flexion per radian of finger closing (the underactuated distal joint)."""
-    pad_thickness: float = 0.006
-    """Depth of the box fitted to the inner face of each finger tip (m)."""
-    finger_friction: tuple[float, float, float] = (1.5, 0.02, 0.001)
+    finger_kp: float | None = None
+    """The gripper's servo gain; None: the robot description's (so for every finger_* field)."""
+    finger_force: float | None = None
+    """Finger actuator force limit (N m or N): sets the squeeze of a closed gripper."""
+    finger_armature: float | None = None
+    finger_damping: float | None = None
+    finger_open: float | None = None
+    finger_closed: float | None = None
+    tip_coupling: float | None = None
+    """Tip flexion per radian of finger closing (the Jaco's underactuated distal joint)."""
+    pad_thickness: float | None = None
+    """Depth of the box fitted to the inner face of each Jaco finger tip (m)."""
+    finger_friction: tuple[float, float, float] | None = None
     object_friction: tuple[float, float, float] = (1.0, 0.01, 0.0005)
     object_mass: float = 0.15
     contact_solref: tuple[float, float] = (0.005, 1.0)
@@ -97,50 +74,26 @@ class SimConfig:
     noslip_iterations: int = 5
     """MuJoCo's no-slip solver passes: removes the creep of soft frictional contacts in a grasp."""
 
-
-def _quat_yaw(yaw: float) -> np.ndarray:
-    return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+    def for_robot(self, model: str) -> "SimConfig":
+        """This config with every gripper field left None taken from robot ``model``'s description."""
+        g = describe(model).gripper
+        own = {"finger_kp": g.kp, "finger_force": g.force, "finger_armature": g.armature, "finger_damping": g.damping,
+               "finger_open": g.open, "finger_closed": g.closed, "tip_coupling": g.tip_coupling,
+               "pad_thickness": g.pad_thickness, "finger_friction": g.friction}
+        return dataclasses.replace(self, **{k: v for k, v in own.items() if getattr(self, k) is None})
 
 
 def _rgba(colour: str, alpha: float = 1.0) -> list[float]:
     return [int(colour[i : i + 2], 16) / 255.0 for i in (1, 3, 5)] + [alpha]
 
 
-def _urdf_spec() -> tuple[mujoco.MjSpec, str]:
-    """Parse the Jaco URDF with its mesh paths pointing at the converted ``.obj`` cache."""
-    mesh_dir = converted_meshes()
-    text = robot_urdf().read_text()
-    text = re.sub(r"package://[^\"]*/meshes/([\w\-]+)\.dae", r"\1.obj", text)
-    compiler = f'<mujoco><compiler meshdir="{mesh_dir}" discardvisual="false" fusestatic="false"/></mujoco>'
-    text = re.sub(r"(<robot\b[^>]*>)", r"\1" + compiler, text, count=1)
-    return mujoco.MjSpec.from_string(text), str(mesh_dir)
-
-
-def _set_damping(joint, value: float) -> None:
-    """Viscous joint damping (MuJoCo 4 stores polynomial coefficients, earlier versions a scalar)."""
-    if np.ndim(joint.damping):
-        joint.damping = np.r_[value, np.zeros(len(joint.damping) - 1)]
-    else:
-        joint.damping = value
-
-
-def _tip_pad(mesh_file: str, thickness: float) -> tuple[np.ndarray, np.ndarray]:
-    """Centre and half sizes of a finger-tip pad, in the tip link frame.
-
-    The pad is the inner slab (``thickness`` deep) of the tip mesh's bounding box: the whole length
-    (x) and width (z) of the tip, on its +y side, which faces the other finger (the URDF's finger
-    frames have y pointing towards the palm centre).
-    """
-    lo, hi = trimesh.load(mesh_file, force="mesh").bounds
-    lo = np.array([lo[0], hi[1] - thickness, lo[2]])
-    return (lo + hi) / 2, (hi - lo) / 2
-
-
 def build_spec(scene: Scene, config: SimConfig = SimConfig()) -> mujoco.MjSpec:
     """The whole MuJoCo model of ``scene`` as an editable :class:`mujoco.MjSpec`."""
     if not scene.has_geometry:
         raise ValueError(f"scene {scene.name!r} has no geometry ([robot], [table], location centres): cannot simulate it")
-    spec, mesh_dir = _urdf_spec()
+    description = describe(scene.robot.model)
+    config = config.for_robot(description.name)
+    spec = robot_spec(description)
     spec.modelname = f"taskrelax_{scene.name}"
     opt = spec.option
     opt.timestep = config.timestep
@@ -153,79 +106,11 @@ def build_spec(scene: Scene, config: SimConfig = SimConfig()) -> mujoco.MjSpec:
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
 
-    _edit_robot(spec, scene, config, mesh_dir)
+    edit_robot(spec, description, scene.robot.base, scene.robot.yaw, config)
     _add_environment(spec, scene, config)
     _add_objects(spec, scene, config)
     _add_regions(spec, scene)
     return spec
-
-
-def _edit_robot(spec: mujoco.MjSpec, scene: Scene, config: SimConfig, mesh_dir: str) -> None:
-    root = spec.body(ROBOT_ROOT)
-    root.pos = scene.robot.base
-    root.quat = _quat_yaw(scene.robot.yaw)
-    for body in spec.bodies:
-        if body.name == "world":
-            continue
-        body.gravcomp = 1.0
-        collision = [g for g in body.geoms if g.contype or g.conaffinity]
-        if body.name in FINGER_LINKS:
-            for g in collision:  # the proximal links only carry the tips: no contacts
-                spec.delete(g)
-        elif body.name in FINGER_TIPS:
-            for g in collision:
-                centre, half = _tip_pad(f"{mesh_dir}/{spec.mesh(g.meshname).file}", config.pad_thickness)
-                spec.delete(g)
-                pad = body.add_geom(
-                    name=f"{body.name}_pad", type=mujoco.mjtGeom.mjGEOM_BOX, pos=centre, size=half,
-                    friction=config.finger_friction, condim=4, solref=config.contact_solref,
-                    solimp=config.pad_solimp, rgba=[0.8, 0.2, 0.8, 0.4], group=3, density=0.0,
-                )
-                pad.contype, pad.conaffinity = _COLLIDES["finger"]
-        else:
-            for g in collision:
-                g.contype, g.conaffinity = _COLLIDES["arm"]
-                g.group = 3
-    for jname, link in zip(FINGER_JOINTS, FINGER_LINKS):
-        spec.body(link).add_joint(
-            name=jname, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
-            range=[config.finger_open, config.finger_closed],
-            armature=config.finger_armature,
-        )
-        _set_damping(spec.joint(jname), config.finger_damping)
-        act = spec.add_actuator(name=f"{jname}_servo", target=jname, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        act.set_to_position(kp=config.finger_kp)
-        act.forcelimited = True
-        act.forcerange = [-config.finger_force, config.finger_force]
-    # Each tip flexes with its finger (the Jaco's fingers are underactuated): the tip turns
-    # ``tip_coupling`` times the proximal angle, so it closes flat on a cuboid face.
-    for tip_joint, tip, joint in zip(TIP_JOINTS, FINGER_TIPS, FINGER_JOINTS):
-        spec.body(tip).add_joint(
-            name=tip_joint, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1], range=[0.0, 2.0],
-            armature=config.finger_armature,
-        )
-        _set_damping(spec.joint(tip_joint), config.finger_damping)
-        eq = spec.add_equality(
-            name=f"{tip_joint}_coupling", type=mujoco.mjtEq.mjEQ_JOINT, name1=tip_joint, name2=joint, solref=[0.005, 1.0],
-        )
-        data = np.zeros(len(eq.data))
-        data[:2] = 0.0, config.tip_coupling  # polycoef: q_tip = tip_coupling * q_finger
-        eq.data = data
-    # The two fingers move as one (a symmetric gripper): without the coupling the pinched cuboid and
-    # both torque-saturated fingers could drift sideways together under any lateral load.
-    spec.add_equality(
-        name="finger_coupling", type=mujoco.mjtEq.mjEQ_JOINT, name1=FINGER_JOINTS[1], name2=FINGER_JOINTS[0],
-        solref=[0.005, 1.0],  # default data: polycoef (0, 1, 0, 0, 0), q_2 = q_1
-    )
-    for jname in ARM_JOINTS:
-        joint = spec.joint(jname)
-        joint.armature = config.arm_armature
-        _set_damping(joint, config.arm_damping)
-        pos = spec.add_actuator(name=f"{jname}_pos", target=jname, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        pos.set_to_position(kp=config.arm_kp)
-        vel = spec.add_actuator(name=f"{jname}_vel", target=jname, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        vel.set_to_velocity(kv=config.arm_kv)
-    spec.body(EE_BODY).add_site(name=EE_SITE, size=[0.01, 0.01, 0.01], rgba=[1, 1, 0, 0.5], group=4)
 
 
 def _static_box(spec: mujoco.MjSpec, name: str, center, size, colour: str, collide: bool, config: SimConfig):
@@ -307,7 +192,7 @@ class _Ids:
 
 
 class SimWorld:
-    """The simulated assistive scene: the Jaco, the cuboids and the (movable) regions.
+    """The simulated assistive scene: the scene's arm, the cuboids and the (movable) regions.
 
     >>> world = SimWorld(load_scene("assistive"))        # doctest: +SKIP
     >>> world.control_step(qdot)                          # one 5 ms period tracking qdot
@@ -315,8 +200,10 @@ class SimWorld:
     """
 
     def __init__(self, scene: Scene, config: SimConfig = SimConfig()):
+        scene = fit_scene(scene)  # a home for an arm the scene gives none (core.robots.fit)
         self.scene = scene
-        self.config = config
+        self.description = describe(scene.robot.model) if scene.robot is not None else JACO
+        self.config = config = config.for_robot(self.description.name)
         self.spec = build_spec(scene, config)
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
@@ -328,6 +215,12 @@ class SimWorld:
         def jid(n):
             return m.joint(n).id
 
+        d = self.description
+        ARM_JOINTS, FINGER_JOINTS = d.arm_joints, d.gripper.joints  # noqa: N806 (this world's robot)
+        self.dof = d.dof
+        self._zeros = np.zeros(d.dof)
+        g = d.gripper
+        self._release_unit = g.release_unit
         self._ids = _Ids(
             arm_qpos=np.array([m.jnt_qposadr[jid(n)] for n in ARM_JOINTS]),
             arm_dof=np.array([m.jnt_dofadr[jid(n)] for n in ARM_JOINTS]),
@@ -340,10 +233,10 @@ class SimWorld:
             object_body={o: m.body(o).id for o in scene.object_names},
             object_geom={o: m.geom(f"{o}_box").id for o in scene.object_names},
             region_mocap={loc.name: m.body_mocapid[m.body(f"region_{loc.name}").id] for loc in scene.locations},
-            finger_geoms=tuple((m.geom(f"{tip}_pad").id,) for tip in FINGER_TIPS),
+            finger_geoms=pad_geoms_of(m, d),
             ee_site=m.site(EE_SITE).id,
             table_geom=m.geom("table").id,
-            hand_body=m.body(HAND_LINK).id,
+            hand_body=m.body(d.hand).id,
         )
         self.region_centers: dict[str, np.ndarray] = {}
         self.reset()
@@ -355,6 +248,7 @@ class SimWorld:
         mujoco.mj_resetData(self.model, self.data)
         q0 = np.asarray(self.scene.robot.home if q is None else q, dtype=float)
         self.data.qpos[self._ids.arm_qpos] = q0
+        self.data.qpos[self._ids.finger_qpos] = self.config.finger_open
         self._q_ref = q0.copy()
         self._gripper_closed = False
         layout = initial_layout(self.scene)  # several objects in one location stand apart (core.scene.packing)
@@ -364,7 +258,7 @@ class SimWorld:
         self.region_centers = {loc.name: np.array(loc.center, dtype=float) for loc in self.scene.locations}
         for name, c in self.region_centers.items():
             self._place_region(name, c)
-        self._apply_controls(np.zeros(6))
+        self._apply_controls(self._zeros)
         mujoco.mj_forward(self.model, self.data)
 
     @property
@@ -374,7 +268,7 @@ class SimWorld:
 
     @property
     def q(self) -> np.ndarray:
-        """The six arm joint angles (radians, URDF convention)."""
+        """The arm joint angles (radians, URDF convention)."""
         return self.data.qpos[self._ids.arm_qpos].copy()
 
     @property
@@ -405,7 +299,7 @@ class SimWorld:
     def set_arm_target(self, q: np.ndarray, qdot: np.ndarray | None = None) -> None:
         """Servo the arm to joint angles ``q`` (and feed-forward velocity ``qdot``)."""
         self._q_ref = np.asarray(q, dtype=float).copy()
-        self._apply_controls(np.zeros(6) if qdot is None else np.asarray(qdot, dtype=float))
+        self._apply_controls(self._zeros if qdot is None else np.asarray(qdot, dtype=float))
 
     def set_gripper(self, closed: bool) -> None:
         """Close (grasp) or open (place) both fingers; they stop on contact with a cuboid."""
@@ -431,13 +325,13 @@ class SimWorld:
 
     def hold(self, seconds: float) -> None:
         """Let time pass with the arm servoed at its current set point (e.g. while fingers move)."""
-        self._apply_controls(np.zeros(6))
+        self._apply_controls(self._zeros)
         self.step(max(1, int(round(seconds / self.config.timestep))))
 
     def sync_reference(self) -> None:
         """Reset the servo set point to the measured joint angles (drops accumulated lag)."""
         self._q_ref = self.q
-        self._apply_controls(np.zeros(6))
+        self._apply_controls(self._zeros)
 
     # ---- objects and regions --------------------------------------------------------------------
     def object_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -535,18 +429,19 @@ class SimWorld:
 
     def released(self, name: str, opening: float) -> bool:
         """The open fingers have let go of cuboid ``name``: neither touches it, it rests on the table and
-        both finger joints are within ``opening`` (rad) of fully open."""
-        open_ = float(np.max(np.abs(self.finger_angles - self.config.finger_open))) <= opening
+        both finger joints are within ``opening`` of fully open (radians of a Jaco finger; other grippers
+        scale it by their description's ``release_unit``)."""
+        open_ = float(np.max(np.abs(self.finger_angles - self.config.finger_open))) <= opening * self._release_unit
         return open_ and not any(self.finger_contacts(name)) and self.on_table(name)
 
     # ---- end-effector and drawing -----------------------------------------------------------------
     def ee_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        """Position and 3x3 rotation of the URDF ``j2s6s200_end_effector`` frame."""
+        """Position and 3x3 rotation of the TCP (the description's, x approach, y closing)."""
         s = self._ids.ee_site
         return self.data.site_xpos[s].copy(), self.data.site_xmat[s].reshape(3, 3).copy()
 
     def hand_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        """Position and 3x3 rotation of the hand link (``j2s6s200_link_6``)."""
+        """Position and 3x3 rotation of the description's hand link."""
         b = self._ids.hand_body
         return self.data.xpos[b].copy(), self.data.xmat[b].reshape(3, 3).copy()
 

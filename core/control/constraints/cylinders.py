@@ -172,7 +172,7 @@ class HeldObjectGuard(ObjectCylinders):
     def fit_start(self, ee, clearance: float = 2e-3) -> list[str]:
         """Shrink the guards the start lies in (or within ``clearance`` of) to ``clearance`` outside
         it; returns the objects whose guard was shrunk."""
-        scratch = np.zeros((self.n_rows, 6)), np.zeros(self.n_rows), np.zeros(self.n_rows)
+        scratch = np.zeros((self.n_rows, ee.jacobian.shape[1])), np.zeros(self.n_rows), np.zeros(self.n_rows)
         self.write(ee, *scratch)
         shrunk = []
         c, bases = self.centre(ee), self.bases
