@@ -1,7 +1,8 @@
-"""Command line: ``python -m core.plan --scene assistive [--json] [--prune] FORMULA``.
+"""Command line: ``python -m core.plan --scene assistive [--json] [--prune] [--bound W] FORMULA``.
 
-Exit status: 0 with a plan, 1 when no plan exists, 2 on invalid input (message on stderr, no
-traceback), 3 when the time budget ran out before an answer.
+Exit status: 0 with a plan (also one found as the time budget ran low, with its proven gap), 1 when
+no plan exists, 2 on invalid input (message on stderr, no traceback), 3 when the time budget ran
+out before any plan.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from core.cli import (
 )
 from core.planning import load_scene
 from core.planning.ltl import TaskError
-from core.planning.planner import plan_task
+from core.planning.planner import optimality_text, plan_task
 from core.scene import SceneError
 
 EXIT_PLAN, EXIT_NO_PLAN = EXIT_OK, EXIT_FAILED
@@ -38,6 +39,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a readable summary")
     p.add_argument("--prune", action="store_true", help="drop automaton edges that need one object in two labels at once (§7.2)")
     p.add_argument("--time-budget", type=float, default=10.0, metavar="SECONDS", help="search time budget (default: 10)")
+    p.add_argument("--bound", type=float, default=1.0, metavar="W",
+                   help="weighted A*: a plan that costs at most W x the optimum, its proven gap reported (default: 1, optimal)")
     p.add_argument("--verbose", "-v", action="store_true", help="also list the automaton and the product path")
     return p
 
@@ -66,6 +69,7 @@ def _readable(result, verbose: bool) -> str:
         return "\n".join(lines)
     plan = result.plan
     lines.append(f"plan:      {len(plan.transfers)} transfers, {plan.edges} product edges, {len(plan.actions)} actions ({stats})")
+    lines.append(f"optimal:   {optimality_text(result.stats)}")
     for i, line in enumerate(plan.summary().splitlines(), 1):
         lines.append(f"  {i}. {line}")
     if verbose:
@@ -84,9 +88,12 @@ def _node_line(n) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if not args.bound >= 1:
+        print(f"error: --bound must be a number >= 1 (the plan costs at most W x the optimum), not {args.bound:g}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     try:
         scene = load_scene(args.scene)
-        result = plan_task(scene, args.formula, prune=args.prune, time_budget=args.time_budget)
+        result = plan_task(scene, args.formula, prune=args.prune, time_budget=args.time_budget, bound=args.bound)
     except TaskError as e:
         return report_task_error(e, args.formula)
     except SceneError as e:

@@ -82,6 +82,8 @@ class Panels:
     """Relax level of the next run (``core.control.actions.RELAX_LEVELS``): the thesis's one relaxed step, or all."""
     tabs: object = None
     """The main panel's tab group (the Replay tab is added to it: :mod:`studio.timeline_view`)."""
+    bound: viser.GuiNumberHandle = None
+    """Weighted A*'s W (``plan_task(bound=W)``): a plan that costs at most W x the optimum, its proven gap shown."""
     person: dict = field(default_factory=dict)
     """The Run tab's "A person moves" controls: ``object`` and ``to`` dropdowns, ``move`` button
     (what a drag does, to an exact place: during a run the task loop replans)."""
@@ -104,6 +106,8 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
         with gui.add_folder("Propositions", expand_by_default=True):
             propositions = gui.add_html(fragments.propositions(scene.propositions))
         prune = gui.add_checkbox("Prune automaton", False, hint="drop edges that need an object in two places at once (thesis §7.2)")
+        bound = gui.add_number("Bound (x optimum)", 1.0, min=1.0, max=10.0, step=0.1,
+                               hint="1: optimal; W > 1: weighted A*, a plan at most W x the optimum, its proven gap shown")
         plan = gui.add_button("Plan", icon=viser.Icon.ROUTE)
         cancel = gui.add_button("Cancel", icon=viser.Icon.X, color="red", visible=False)
         progress = gui.add_progress_bar(100.0, animated=True, visible=False)
@@ -160,5 +164,5 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
         preset, sentence, formula, task_error, propositions, prune, plan, cancel, progress, planning_text, plan_view,
         run, pause, step, reset, speed_dd, run_status, replan, downloads,
         regions, show_trunk, show_trail, drag_mode, rich_lighting, detailed_look, prims,
-        show_pruned, automaton, plots_tab, scene_tab, relax=relax, tabs=tabs, person=person,
+        show_pruned, automaton, plots_tab, scene_tab, relax=relax, tabs=tabs, bound=bound, person=person,
     )

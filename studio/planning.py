@@ -54,7 +54,7 @@ class PlanningJob:
         return self._thread is not None and self._thread.is_alive()
 
     def start(self, scene: Scene, formula: str, prune: bool = False, placement: dict | None = None,
-              time_budget: float = TIME_BUDGET) -> bool:
+              time_budget: float = TIME_BUDGET, bound: float = 1.0) -> bool:
         """Start a search; False when one is already running."""
         with self._lock:
             if self.busy:
@@ -62,7 +62,7 @@ class PlanningJob:
             self._cancel = threading.Event()
             self.explored = 0
             self._thread = threading.Thread(
-                target=self._work, args=(scene, formula, prune, placement, time_budget, self._cancel),
+                target=self._work, args=(scene, formula, prune, placement, time_budget, self._cancel, bound),
                 name="studio-planner", daemon=True,
             )
             self._thread.start()
@@ -84,12 +84,12 @@ class PlanningJob:
             except Exception:  # a GUI hiccup must not kill the search
                 log.exception("progress callback failed")
 
-    def _work(self, scene, formula, prune, placement, time_budget, cancel) -> None:
+    def _work(self, scene, formula, prune, placement, time_budget, cancel, bound=1.0) -> None:
         out = PlanningOutcome(formula, placement=placement)
         t0 = time.perf_counter()
         try:
             out.result = plan_task(scene, formula, prune=prune, time_budget=time_budget, cancel=cancel,
-                                   progress=self._progress, placement=placement)
+                                   progress=self._progress, placement=placement, bound=bound)
         except TaskError as e:
             out.task_error = e
         except Exception as e:  # reported in the page, logged with the traceback

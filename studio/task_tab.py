@@ -11,6 +11,7 @@ import time
 
 from core.planning.abstraction import LOOSE
 from core.planning.ltl import Automaton
+from core.planning.planner import optimality_text
 from studio import fragments
 from studio.automaton_explorer import explorer_html
 from studio.automaton_view import automaton_svg, graph_from_automaton
@@ -89,10 +90,20 @@ class TaskTab:
         self.studio.ui.progress.visible = True
         self.studio._planning_t0 = time.perf_counter()
         self.studio.start_positions = positions
-        started = self.studio.planning.start(self.studio.scene, formula.strip(), prune=bool(self.studio.ui.prune.value), placement=placement)
+        started = self.studio.planning.start(self.studio.scene, formula.strip(), prune=bool(self.studio.ui.prune.value), placement=placement,
+                                             bound=self.bound())
         if not started:  # pragma: no cover - the state machine prevents it
             self.studio.machine.fire(Event.CANCEL)
             raise Refused("planning is already running")
+
+    def bound(self) -> float:
+        """The Bound field's W (1 when absent or not a number >= 1: the optimal plan)."""
+        field = self.studio.ui.bound
+        try:
+            w = float(field.value) if field is not None else 1.0
+        except (TypeError, ValueError):
+            return 1.0
+        return w if w >= 1.0 else 1.0
 
     def press_cancel(self) -> None:
         if self.studio.machine.phase is not Phase.PLANNING:
@@ -146,6 +157,8 @@ class TaskTab:
             f"{size}; {stats.get('explored', 0):,} product nodes explored; "
             f"planning {stats.get('seconds', out.seconds):.3f} s (wall time in the studio {out.seconds:.3f} s)"
         )
+        if r.status == "plan" and optimality_text(stats):
+            stat_text += f"; {optimality_text(stats)}"
         if r.status != "plan":
             self.studio.machine.fire(Event.CANCEL if r.status == "cancelled" else Event.NO_PLAN)
             self.studio._set_buttons()

@@ -39,7 +39,7 @@ def test_plan_json_object(capsys):
     assert j["satisfiable"] is True and j["dfa"] == {"states": 28, "edges": 128, "initial": 1, "goal": [0]}
     assert set(j["plan"]) == {"transfers", "nodes", "actions", "action_nodes"} and len(j["plan"]["nodes"]) == 58
     assert all(set(t) == {"object", "from", "to"} for t in j["plan"]["transfers"])
-    assert set(j["stats"]) == {"explored", "seconds"} and j["stats"]["seconds"] > 0
+    assert set(j["stats"]) == {"explored", "seconds", "lower_bound", "gap", "bound"} and j["stats"]["seconds"] > 0
 
 
 def test_prune_reports_both_sizes(capsys):

@@ -13,7 +13,7 @@ from core.steps import TRANSFER_SEQUENCE, ActionKind
 def test_result_and_plan_follow_the_contract(scene):
     res = plan_task(scene, THESIS_TASKS[1])
     assert isinstance(res, PlanResult) and res.status == "plan" and res.satisfiable and res.reason is None
-    assert set(res.stats) == {"explored", "seconds"} and res.stats["explored"] > 0 and res.stats["seconds"] > 0
+    assert set(res.stats) == {"explored", "seconds", "lower_bound", "gap", "bound"} and res.stats["explored"] > 0 and res.stats["seconds"] > 0
     plan = res.plan
     assert isinstance(plan, Plan) and plan.edges == 29
     assert plan.transfers == [
@@ -48,7 +48,7 @@ def test_to_json_is_exactly_the_cli_object(scene):
     assert set(j["plan"]) == {"transfers", "nodes", "actions", "action_nodes"}
     assert j["plan"]["transfers"][0] == {"object": "book", "from": "pers1", "to": "book"}
     assert set(j["plan"]["actions"][0]) >= {"kind", "object", "location"}
-    assert set(j["stats"]) == {"explored", "seconds"}
+    assert set(j["stats"]) == {"explored", "seconds", "lower_bound", "gap", "bound"}
 
 
 @pytest.mark.parametrize(

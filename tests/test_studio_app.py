@@ -79,6 +79,20 @@ def test_plan_task_1_shows_plan_automaton_and_stats(studio):
     assert "pruned automaton" in studio.ui.automaton.content
 
 
+def test_the_bound_field_plans_weighted_and_the_plan_shows_its_proven_gap(studio):
+    """The task panel's Bound (x optimum) field reaches plan_task; the plan's stats line says how far
+    from optimal it is proven to be, as the CLI does (core.planning.planner.optimality_text)."""
+    plan(studio, THESIS_TASKS[0].formula)
+    assert "proven optimal" in studio.ui.plan_view.content and studio.plan.edges == 29
+    studio.ui.bound.value = 3.0
+    plan(studio, THESIS_TASKS[0].formula)
+    stats = studio.outcome.result.stats
+    assert stats["bound"] == 3.0 and 29 <= studio.plan.edges <= 3 * 29 and stats["lower_bound"] <= 29
+    assert ("bound 3: within" in studio.ui.plan_view.content) == (stats["gap"] > 1.0)
+    studio.ui.bound.value = 0.2  # not a valid W: the optimal plan
+    assert studio.task_tab.bound() == 1.0
+
+
 @pytest.mark.parametrize(
     "formula, expect",
     [

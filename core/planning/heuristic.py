@@ -9,6 +9,19 @@ import time
 from core.planning.budget import Watch
 from core.planning.encoding import Encoding
 
+RELAXED_LIMIT = 10_000
+"""Largest estimated relaxed graph (:func:`relaxed_size`) that the search builds; beyond it the
+placement bound guides the search alone (thesis tasks 1-4: at most about 9,000)."""
+
+
+def relaxed_size(enc: "Encoding") -> int:
+    """An estimate of the relaxed graph's size: automaton states x letters x objects, the letters
+    counted as the product over objects of (1 + the object's letter bits) (one label at a time)."""
+    size = max(1, enc.aut.num_states) * (enc.n + 1)
+    for row in enc.bits:
+        size *= 1 + len({b for b in row if b})
+    return size
+
 
 class Heuristic:
     """An admissible, consistent lower bound on the remaining edges (A* for :func:`search`).

@@ -211,6 +211,11 @@ class Plan:
         }
 
 
+STATS_KEYS = ("explored", "seconds", "lower_bound", "gap", "bound", "budget_ended")
+"""What ``PlanResult.to_json()["stats"]`` holds when known (a plan: all but ``budget_ended``
+unless the search turned greedy; a timeout: ``lower_bound`` when one was proven)."""
+
+
 @dataclass
 class PlanResult:
     """The answer of :func:`plan_task`; ``status`` is "plan", "no_plan", "cancelled" or "timeout"."""
@@ -241,7 +246,7 @@ class PlanResult:
             "satisfiable": self.satisfiable,
             "dfa": self.automaton.to_json(),
             "plan": None if plan is None else plan.to_json(),
-            "stats": {"explored": self.stats["explored"], "seconds": self.stats["seconds"]},
+            "stats": {k: self.stats[k] for k in STATS_KEYS if k in self.stats},
         }
         if self.standing:
             out["standing"] = True
@@ -261,6 +266,7 @@ def plan_task(
     gripper: str = INTER,
     automaton_state: int | frozenset[int] | None = None,
     automaton: Automaton | BuchiAutomaton | None = None,
+    bound: float = 1.0,
 ) -> PlanResult:
     """Plan ``formula`` on ``scene`` (a Scene, or a scene name/path for :func:`load_scene`).
 
@@ -277,11 +283,19 @@ def plan_task(
     an automaton already built for ``formula`` (with the same ``prune``), so a replan does not
     translate again. Bad input raises :class:`TaskError` (``core.scene.SceneError`` for a scene).
 
+    ``bound`` W >= 1: weighted A*, a plan that costs at most W times the optimum (1: optimal). A
+    plan's ``stats`` give its ``lower_bound`` on the optimum (in product edges) and ``gap`` = edges
+    / lower bound (1.0: proven optimal); when the time budget ran low the search turned greedy and
+    returns the plan it found with its proven gap (``stats["budget_ended"]``, see
+    :mod:`core.planning.anytime`).
+
     A formula that is not co-safe is a standing order: it is planned as an optimal lasso by
     :func:`core.planning.standing.plan_standing` (``result.lasso``; ``automaton_state`` may then be
-    the set of states a nondeterministic automaton's runs have reached; ``prune`` and
-    ``heuristic`` do not apply).
+    the set of states a nondeterministic automaton's runs have reached; ``prune``,
+    ``heuristic`` and ``bound`` do not apply).
     """
+    if not isinstance(bound, (int, float)) or isinstance(bound, bool) or not bound >= 1:
+        raise TaskError(f"the bound must be a number >= 1, not {bound!r}", hint="e.g. 1.5: at most 1.5 x the optimum")
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
     t0 = time.perf_counter()
@@ -315,7 +329,7 @@ def plan_task(
         res = SearchResult("no_plan", reason=f"{what} already violates the formula: no continuation can satisfy it")
     else:
         res = search(abstraction, automaton, time_budget=budget, cancel=cancel, progress=progress,
-                     heuristic=heuristic, start=start, state=automaton_state)
+                     heuristic=heuristic, start=start, state=automaton_state, bound=bound)
     seconds = time.perf_counter() - t0
     result = PlanResult(
         formula=formula,
@@ -325,13 +339,42 @@ def plan_task(
     )
     if res.status == "plan":
         result.plan = Plan(abstraction.objects, res.path)
+        result.stats.update(optimality_stats(res.extra, result.plan.edges, bound))
     elif res.status == "no_plan":
         result.reason = res.reason or explain_no_plan(automaton, abstraction, res)
     elif res.status == "timeout":
+        lb = res.extra.get("lower_bound")
         result.reason = f"no plan found within the time budget of {time_budget:g} s ({res.explored} nodes explored)"
+        if lb:
+            result.stats["lower_bound"] = lb
+            result.reason += f"; any plan needs at least {lb} product edges"
     else:
         result.reason = f"cancelled after {res.explored} explored nodes"
     return result
+
+
+def optimality_stats(extra: dict, edges: int, bound: float) -> dict:
+    """A plan's ``lower_bound``, ``gap``, ``bound`` and (when the search turned greedy as the time
+    budget ran low) ``budget_ended`` for :attr:`PlanResult.stats`."""
+    lb = extra.get("lower_bound", edges)
+    out = {"lower_bound": lb, "gap": extra.get("gap", 1.0), "bound": bound}
+    if extra.get("greedy"):
+        out["budget_ended"] = True
+    return out
+
+
+def optimality_text(stats: dict) -> str:
+    """How far from optimal a plan is proven to be, in words (CLI and studio)."""
+    if "gap" not in stats:
+        return ""
+    if stats["gap"] <= 1.0:
+        return "proven optimal"
+    text = f"within {stats['gap']:.3f} x the optimum (proven lower bound {stats['lower_bound']} edges)"
+    if stats.get("budget_ended"):
+        text = "the time budget ran low: best plan found, " + text
+    elif stats.get("bound", 1.0) > 1.0:
+        text = f"bound {stats['bound']:g}: " + text
+    return text
 
 
 # ---- explaining "no plan" -------------------------------------------------------------------

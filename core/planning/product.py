@@ -23,18 +23,46 @@ automaton is stepped once per abstraction edge, so an automaton that advances on
 (``X``) is followed exactly. A "wait" macro edge (a location self-loop, cost 1) reads the current
 letter once more. Every other abstraction path is dominated by these (same letters, no fewer
 edges), so the shortest macro path has exactly as many edges as the shortest product path; a test
-checks this against :func:`exhaustive_search`. Costs are small integers: Dijkstra with a bucket
-queue, guided by an admissible, consistent heuristic (:class:`Heuristic`).
+checks this against :func:`exhaustive_search`. Costs are small integers: A* with a bucket queue,
+guided by an admissible heuristic: the relaxed graph of :class:`Heuristic` (exact distances that
+forget where objects lie; consistent) when its graph is small (:data:`RELAXED_LIMIT`: the thesis's
+searches, unchanged), else the placement bound of :mod:`core.planning.placement_bound` (what must
+still move; admissible, not always consistent, so a node found again at a lower cost is reopened
+and the first goal popped stays optimal).
+
+**Symmetry and dominance** (with the placement bound only; the thesis's searches are unchanged).
+Two placeable locations are of one *kind* when they have the same capacity and every object's
+letter bits there are equal; swapping two such locations, both empty, is an automorphism sigma of
+the product (star location graph, same capacities, same letters, costs kept) that fixes a state in
+which neither holds anything nor the gripper. Two prunings of the place step follow, each keeping
+an optimal path (by induction on the remaining distance: a pruned successor is replaced by a kept
+path of no greater cost to a state of equal distance):
+
+1. *Empty locations alike are tried once*: of the empty locations d != e of one kind only one
+   (sigma maps the others' successors onto its successor).
+2. *No move to an equal location*: holding object i at a location e that is now empty, carrying it
+   to an empty d != e of e's kind (HOLD to inter, HOLD to d, PLACE, MOVE: letters x, x, x, x') is
+   dominated by two waits and putting it back (HOLD wait, HOLD wait, PLACE, MOVE at e: the same
+   letters x, x, x, x', the same cost), which ends in sigma of the pruned successor (sigma swapping
+   e and d). In particular an object that no proposition names need not move between locations
+   that no proposition names. (It may still have to move *off* a location that some object must
+   reach, or to free a location of another kind, so that case is not pruned.)
 """
 
 from __future__ import annotations
 
 from core.planning.abstraction import Abstraction, Motion, Node
+from core.planning.anytime import Weights, optimality
 from core.planning.budget import CHECK_EVERY, ProgressFn, SearchResult, Stop, Watch  # noqa: F401 (SearchResult: re-exported)
 from core.planning.encoding import Encoding
-from core.planning.heuristic import Heuristic, cached_heuristic, remember
+from core.planning.heuristic import RELAXED_LIMIT, Heuristic, cached_heuristic, relaxed_size, remember
 from core.planning.ltl import Automaton
+from core.planning.placement_bound import placement_bound
 from core.scene import INTER
+
+SYMMETRY = True
+"""The symmetry and dominance prunings of the module doc (with the placement bound); off only to
+measure them (the tests compare the explored counts and the optimum with and without)."""
 
 
 def start_state(automaton: Automaton, abstraction: Abstraction, start: Node, state: int | None = None) -> int | None:
@@ -57,6 +85,8 @@ def search(
     heuristic: bool = True,
     start: Node | None = None,
     state: int | None = None,
+    bound: float = 1.0,
+    anytime: bool = True,
 ) -> SearchResult:
     """Shortest path to a goal state in the product from ``(v0, z0)`` (see module doc).
 
@@ -66,8 +96,15 @@ def search(
     else ``delta(initial, L(v0))``. ``explored`` counts expanded decision points. ``cancel`` is a
     ``threading.Event``; ``progress`` is called with the explored count every CHECK_EVERY
     expansions and at the end.
+
+    ``bound`` W >= 1 runs weighted A* (priority g + W h, nodes reopened): the plan costs at most W
+    times the optimum. With ``anytime`` and a time budget, once :data:`ANYTIME_SHARE` of the budget
+    is spent without a plan the search turns greedy (priority g + 5 h) to find one in the rest.
+    A plan's ``extra`` holds its ``cost``, a proven ``lower_bound`` on the optimum and their ratio
+    ``gap`` (:mod:`core.planning.anytime`); a timeout's ``extra`` the lower bound reached.
     """
     watch = Watch(time_budget, cancel, progress)
+    weights = Weights(bound, watch, anytime)
     enc = Encoding(abstraction, automaton)
     n, m, inter = enc.n, enc.m, enc.inter
     B = m + 1
@@ -89,7 +126,7 @@ def search(
         what = "the initial placement" if state is None else "the word so far"
         return SearchResult("no_plan", explored=0, reason=f"{what} already violates the formula")
     if z0 in goals:
-        return SearchResult("plan", path=[(start_node, z0)], explored=0)
+        return SearchResult("plan", path=[(start_node, z0)], explored=0, extra=optimality(0, 0, bound))
     if ph0 == 0:
         aux0 = pl0.index(e0) if e0 in pl0 else n
         hkey0 = (0, z0, x0, aux0)
@@ -98,13 +135,18 @@ def search(
         aux0 = i0 * (len(automaton.propositions) + 1) + bits[i0][e0].bit_length()
         hkey0 = (4, z0, x0, i0) if e0 == inter else (1, z0, x0, aux0)
 
-    try:
-        heur = (cached_heuristic(enc, hkey0) or Heuristic(enc, hkey0, watch=watch)) if heuristic else None
-    except Stop as stop:
-        return SearchResult(stop.status, explored=0)
-    if heur is not None and heur.table is not None:
-        remember(enc, heur)
+    heur = None
+    if heuristic and relaxed_size(enc) <= RELAXED_LIMIT:
+        try:
+            heur = cached_heuristic(enc, hkey0) or Heuristic(enc, hkey0, watch=watch)
+        except Stop as stop:
+            return SearchResult(stop.status, explored=0)
+        if heur.table is not None:
+            remember(enc, heur)
     htab = heur.table if heur is not None else None
+    # the relaxed graph when it is small (the thesis's searches, unchanged), else the placement
+    # bound and the symmetry of empty locations (issue #24)
+    pbound = placement_bound(enc).value if heuristic and htab is None else None
     K = len(automaton.propositions)
     HA = heur.A if heur is not None else 1
     INF = 1 << 30
@@ -113,63 +155,68 @@ def search(
         return SearchResult("no_plan", explored=0, extra={"relaxation": True})
     placeable = [j for j, loc in enumerate(abstraction.locations) if loc in abstraction.placeable]
     cap = [abstraction.capacity[loc] for loc in abstraction.locations]
+    # empty locations that no object's letter and no capacity tells apart are interchangeable: a
+    # place tries one of each kind (the last, as the search without this pruning would pop first)
+    kind = [(cap[d], tuple(bits[i][d] for i in range(n))) for d in range(m)]
+    placeable_set = frozenset(placeable)
+    prune = SYMMETRY and pbound is not None
 
     powB = [B**i for i in range(n)]
     code0 = sum(j * powB[i] for i, j in enumerate(pl0))
-    best: dict[int, int] = {}  # key -> best g (closed keys map to -1)
+    best: dict[int, int] = {}  # key -> best g so far
+    hval: dict[int, int] = {}  # key -> its heuristic value
     info: dict[int, tuple] = {}  # key -> (phase, placement, code, ee, z, letter, parent key, macro edge)
-    buckets: list[list] = []
-
-    def push(f: int, item) -> None:
-        while len(buckets) <= f:
-            buckets.append([])
-        buckets[f].append(item)
 
     def relax(ph, pl, code, e, z, x, aux, g, parent, edge) -> None:
         k = ((code * B + e) * nz + z) * 2 + ph
         old = best.get(k)
-        if old is not None and (old < 0 or old <= g):
+        if old is not None and old <= g:
             return
-        if htab is not None:
-            if ph == 1 and e == inter:  # holding at inter: only a replan's start and its waits
-                hk = ((((z << K) | x) * HA) + pl.index(inter)) << 3 | 4
-            else:
-                hk = ((((z << K) | x) * HA) + aux) << 3 | ph
-            hv = htab.get(hk, INF)
-            if hv >= INF:
-                return
-        else:
+        hv = hval.get(k)
+        if hv is None:
             hv = 0
+            if htab is not None:
+                if ph == 1 and e == inter:  # holding at inter: only a replan's start and its waits
+                    hk = ((((z << K) | x) * HA) + pl.index(inter)) << 3 | 4
+                else:
+                    hk = ((((z << K) | x) * HA) + aux) << 3 | ph
+                hv = htab.get(hk, INF)
+            elif pbound is not None:
+                hv = pbound(ph, pl, e, z)
+            hval[k] = hv
+        if hv >= INF:
+            return
         best[k] = g
         info[k] = (ph, pl, code, e, z, x, aux, parent, edge)
-        push(g + hv, (g, k))
+        weights.push(g, hv, (g, k))
+
+    def goal_at(c, k, edge) -> None:
+        weights.push(c, 0, (-1, (k, edge, c)))
 
     relax(ph0, pl0, code0, e0, z0, x0, aux0, 0, None, None)
+    h_start = hval.get(((code0 * B + e0) * nz + z0) * 2 + ph0, 0)
     explored = 0
     goal = None
-    f = 0
     try:
-        while f < len(buckets):
-            bucket = buckets[f]
-            if not bucket:
-                f += 1
-                continue
-            g, k = bucket.pop()
-            if g < 0:  # a goal entry (-1, (parent key, macro edge))
+        while True:
+            item = weights.pop()
+            if item is None:
+                break
+            g, k = item
+            if g < 0:  # a goal entry (-1, (parent key, macro edge, cost))
                 goal = k
                 break
             if best[k] != g:
                 continue
-            best[k] = -1
             explored += 1
             if explored % CHECK_EVERY == 0:
-                watch.check(explored)
+                weights.check(explored, best, hval)
             ph, pl, code, e, z, x, aux, _, _ = info[k]
             # wait: read the current letter once more (a location self-loop), if that changes z
             z1 = step(z, x)
             if z1 is not None and z1 != z:
                 if z1 in goals:
-                    push(g + 1, (-1, (k, ("wait",))))
+                    goal_at(g + 1, k, ("wait",))
                 else:
                     relax(ph, pl, code, e, z1, x, aux, g + 1, k, ("wait",))
             if ph == 0:
@@ -187,23 +234,35 @@ def search(
                         continue
                     edge = ("grasp", i)
                     if zz in goals:
-                        push(c, (-1, (k, edge)))
+                        goal_at(c, k, edge)
                         continue
                     x2 = x & ~bits[i][s]
                     zz = step(zz, x2)
                     if zz is None:
                         continue
                     if zz in goals:
-                        push(c + 1, (-1, (k, edge)))
+                        goal_at(c + 1, k, edge)
                         continue
                     aux2 = i * (K + 1) + bits[i][s].bit_length()
                     relax(1, pl[:i] + (inter,) + pl[i + 1 :], code + (inter - s) * powB[i], s, zz, x2, aux2, c + 1, k, edge)
             else:
                 # object i just grasped at e: carry it to a free location d, PLACE, MOVE (empty) at d
                 i = pl.index(inter)
-                for d in placeable:
-                    if pl.count(d) >= cap[d]:
+                seen_kinds = set()
+                targets = []
+                # carrying it from an empty location e to another empty one of e's kind is dominated
+                # by putting it back (two waits, then place at e: the same letters; see module doc)
+                back = kind[e] if prune and e in placeable_set and e not in pl else None
+                for d in reversed(placeable):
+                    here = pl.count(d)
+                    if here >= cap[d]:
                         continue
+                    if here == 0 and d != e and prune:
+                        if kind[d] == back or kind[d] in seen_kinds:
+                            continue
+                        seen_kinds.add(kind[d])
+                    targets.append(d)
+                for d in reversed(targets):
                     hops = 1 if d == e else (2 if e == inter else 3)
                     zz, c = z, g
                     for _ in range(hops):
@@ -215,27 +274,33 @@ def search(
                         continue
                     edge = ("place", d)
                     if zz in goals:
-                        push(c, (-1, (k, edge)))
+                        goal_at(c, k, edge)
                         continue
                     x2 = x | bits[i][d]
                     zz = step(zz, x2)
                     if zz is None:
                         continue
                     if zz in goals:
-                        push(c + 1, (-1, (k, edge)))
+                        goal_at(c + 1, k, edge)
                         continue
                     relax(0, pl[:i] + (d,) + pl[i + 1 :], code + (d - inter) * powB[i], d, zz, x2, i, c + 1, k, edge)
     except Stop as stop:
-        return SearchResult(stop.status, explored=explored)
+        lb = weights.lower_bound(best, hval, h_start)
+        return SearchResult(stop.status, explored=explored, extra={"lower_bound": lb, "bound": bound,
+                                                                    "greedy": weights.greedy})
     watch.done(explored)
     if goal is None:
         return SearchResult("no_plan", explored=explored)
-    return SearchResult("plan", path=_reconstruct(enc, info, goal, start_node, z0), explored=explored)
+    cost = goal[2]
+    lb = cost if weights.exact else weights.lower_bound(best, hval, h_start, cost)
+    extra = optimality(cost, lb, bound)
+    extra["greedy"] = weights.greedy
+    return SearchResult("plan", path=_reconstruct(enc, info, goal, start_node, z0), explored=explored, extra=extra)
 
 
 def _reconstruct(enc: Encoding, info: dict, goal: tuple, start: Node, z_start: int) -> list[tuple[Node, int]]:
     """Expand the macro edges back into abstraction nodes and replay the automaton on them."""
-    parent, last = goal
+    parent, last, _ = goal
     chain = [last]
     k = parent
     while True:
