@@ -320,3 +320,26 @@ def test_the_permutation_fast_path_counts_as_the_general_closed_sets(monkeypatch
                 t.single = tuple((i, ds[0]) for i, ds in t.pos.items())
                 assert fast[0] == slow[0] and set(fast[2]) == set(slow[2]) and set(fast[3]) == set(slow[3])
                 assert fast[4] == slow[4]
+
+
+def test_the_bound_after_a_grasp_counted_from_the_placement_before_equals_the_full_count():
+    """grasp_value (the count before the grasp, updated in O(1) on permutation cubes) against
+    value on the placement after it, on permutations with negative literals and unnamed objects."""
+    rng = random.Random(12)
+    checked = 0
+    for n in (4, 6, 9):
+        scene = table_scene(n, f"t{n}")
+        for _ in range(6):
+            perm = rng.sample(range(2 * n), n)
+            lits = [f"o{i}.l{perm[i]}" for i in range(n - 2)] + [f"!o{n - 2}.l{perm[n - 2]}"]  # o(n-1) unnamed
+            a = Automaton.from_formula("F(" + " & ".join(lits) + ")")
+            enc = Encoding(Abstraction(scene), a)
+            pb = PlacementBound(enc)
+            z = a.step(a.initial, 0)
+            for _ in range(20):
+                pl = tuple(rng.sample(range(2 * n), n))
+                for i in range(n):
+                    child = pl[:i] + (enc.m,) + pl[i + 1 :]
+                    assert pb.grasp_value(pl, i, z) == pb.value(1, child, pl[i], z), (perm, pl, i)
+                    checked += 1
+    assert checked > 1000

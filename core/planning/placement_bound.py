@@ -62,7 +62,7 @@ class Target:
     """One final cube, per object: ``pos[i]`` the allowed locations (positive literal), ``neg[i]``
     the forbidden locations (negative literals only)."""
 
-    __slots__ = ("pos", "neg", "single")
+    __slots__ = ("pos", "neg", "single", "target")
 
     def __init__(self, pos: dict[int, tuple[int, ...]], neg: dict[int, frozenset[int]], cap: list[int]):
         self.pos = pos
@@ -70,8 +70,11 @@ class Target:
         self.single = None
         """``((i, d), ...)`` when every positive object has one allowed location ``d`` and it holds
         one object (permutations): the counting's fast path."""
+        self.target: dict[int, int] = {}
+        """``{i: d}`` of :attr:`single`."""
         if all(len(ds) == 1 and cap[ds[0]] == 1 for ds in pos.values()):
             self.single = tuple((i, ds[0]) for i, ds in pos.items())
+            self.target = dict(self.single)
 
 
 class PlacementBound:
@@ -99,6 +102,7 @@ class PlacementBound:
             o, _, lab = p.partition(".")
             self.prop.append((obj_index[o], lab) if o in obj_index else None)
         self._targets: dict[int, tuple[Target, ...]] = {}
+        self._grasp_ctx = None  # (placement, z, per-cube counts) of the last grasp_value call
 
     # ---- the final cubes per automaton state ----
     def targets(self, z: int) -> tuple[Target, ...]:
@@ -173,6 +177,60 @@ class PlacementBound:
                 if v == 0:
                     break
         return best
+
+    def grasp_value(self, pl: tuple[int, ...], i: int, z: int) -> int:
+        """``value(1, pl with object i at inter, pl[i], z)``: object ``i`` just grasped from the
+        placement ``pl`` (empty gripper). The count of ``pl`` is shared by all the grasps of one
+        expansion; on a permutation cube each grasp is then O(1): taking ``i`` off its location
+        makes it not misplaced and breaks the one cycle it may lie on (the graph "j -> the object on
+        j's location" has one successor per object, so no other cycle changes), so
+        ``G' = G - [i misplaced] - [i on a cycle]``; its place half is counted as in :meth:`_value`."""
+        ctx = self._grasp_ctx
+        if ctx is None or ctx[0] is not pl or ctx[1] != z:
+            targets = self.targets(z)
+            counts = [self._count_single(t, pl) if t.single is not None else None for t in targets]
+            ctx = self._grasp_ctx = (pl, z, targets, counts, frozenset(pl))
+        _, _, targets, counts, occupied = ctx
+        m, s = self.m, pl[i]
+        best = INF
+        child = None
+        for t, cnt in zip(targets, counts):
+            if cnt is None:
+                if child is None:
+                    child = pl[:i] + (m,) + pl[i + 1 :]
+                v = self._value(t, 1, child, s)
+            else:
+                v = self._grasp_single(t, cnt, i, s, occupied)
+            if v < best:
+                best = v
+                if v == 0:
+                    break
+        return best
+
+    def _grasp_single(self, t: Target, cnt, i: int, s: int, occupied: frozenset) -> int:
+        """:meth:`_value` of phase 1 after grasping ``i`` at ``s``, from the count ``cnt`` of the
+        placement before (:meth:`_count_single`) and its occupied locations."""
+        G, mis_neg, _, _, closed = cnt
+        m = self.m
+        last = 4 if mis_neg else 0
+        d = t.target.get(i)
+        if d is not None:  # positive: its one allowed location d
+            G -= (s != m and s != d) + (i in closed)
+            if s != d and d in occupied:  # d full: put down elsewhere first, moved once more later
+                G += 1
+                place = 3 if s == m else 2
+            elif s == d:
+                place = 2
+            else:
+                place = 3 if s == m else 4
+            return place + G * (self.g_later + 4) - last
+        bad = t.neg.get(i)
+        if bad is not None and s in bad:  # a misplaced negative object, now in the gripper
+            G -= 1
+            last = 4 if len(mis_neg) > 1 else 0
+        if G == 0:
+            return 0
+        return (3 if s == m else 2) + G * (self.g_later + 4) - last
 
     def transfers(self, pl: tuple[int, ...], z: int) -> int | None:
         """Lower bound on the transfers left with the empty gripper over ``pl`` (None: no plan)."""

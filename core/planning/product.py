@@ -146,7 +146,9 @@ def search(
     htab = heur.table if heur is not None else None
     # the relaxed graph when it is small (the thesis's searches, unchanged), else the placement
     # bound and the symmetry of empty locations (issue #24)
-    pbound = placement_bound(enc).value if heuristic and htab is None else None
+    pb = placement_bound(enc) if heuristic and htab is None else None
+    pbound = pb.value if pb is not None else None
+    pgrasp = pb.grasp_value if pb is not None else None
     K = len(automaton.propositions)
     HA = heur.A if heur is not None else 1
     INF = 1 << 30
@@ -167,7 +169,7 @@ def search(
     hval: dict[int, int] = {}  # key -> its heuristic value
     info: dict[int, tuple] = {}  # key -> (phase, placement, code, ee, z, letter, parent key, macro edge)
 
-    def relax(ph, pl, code, e, z, x, aux, g, parent, edge) -> None:
+    def relax(ph, pl, code, e, z, x, aux, g, parent, edge, grasped=None) -> None:
         k = ((code * B + e) * nz + z) * 2 + ph
         old = best.get(k)
         if old is not None and old <= g:
@@ -181,8 +183,8 @@ def search(
                 else:
                     hk = ((((z << K) | x) * HA) + aux) << 3 | ph
                 hv = htab.get(hk, INF)
-            elif pbound is not None:
-                hv = pbound(ph, pl, e, z)
+            elif pbound is not None:  # object `grasped` just taken from the parent's placement
+                hv = pbound(ph, pl, e, z) if grasped is None else pgrasp(info[parent][1], grasped, z)
             hval[k] = hv
         if hv >= INF:
             return
@@ -220,16 +222,19 @@ def search(
                 else:
                     relax(ph, pl, code, e, z1, x, aux, g + 1, k, ("wait",))
             if ph == 0:
-                # empty gripper at e: reach object i at s (dist moves), GRASP at s, HOLD at s
-                for i in range(n):
-                    s = pl[i]
-                    hops = 1 if e == s else (2 if e == inter else 3)
-                    zz, c = z, g
-                    for _ in range(hops):
+                # empty gripper at e: reach object i at s (dist moves), GRASP at s, HOLD at s; the
+                # moves all read the letter x: the state after 1, 2, 3 of them (stopped at a dead end
+                # or a goal) once for all objects
+                reach = []
+                zz, c = z, g
+                for _ in range(3):
+                    if zz is not None and zz not in goals:
                         zz = step(zz, x)
                         c += 1
-                        if zz is None or zz in goals:
-                            break
+                    reach.append((zz, c))
+                for i in range(n):
+                    s = pl[i]
+                    zz, c = reach[0 if e == s else (1 if e == inter else 2)]
                     if zz is None:
                         continue
                     edge = ("grasp", i)
@@ -244,7 +249,7 @@ def search(
                         goal_at(c + 1, k, edge)
                         continue
                     aux2 = i * (K + 1) + bits[i][s].bit_length()
-                    relax(1, pl[:i] + (inter,) + pl[i + 1 :], code + (inter - s) * powB[i], s, zz, x2, aux2, c + 1, k, edge)
+                    relax(1, pl[:i] + (inter,) + pl[i + 1 :], code + (inter - s) * powB[i], s, zz, x2, aux2, c + 1, k, edge, i)
             else:
                 # object i just grasped at e: carry it to a free location d, PLACE, MOVE (empty) at d
                 i = pl.index(inter)
@@ -313,32 +318,49 @@ def _reconstruct(enc: Encoding, info: dict, goal: tuple, start: Node, z_start: i
     _, pl, _, e = info[k][:4]
     inter = enc.inter
     nodes = [start]
+    letters = [0]  # the letter of each node (bits of Encoding), the start's already read
+    letter, node = enc.letter, enc.node
+
+    def add(action: Motion, ee: int, held: int | None, placement: tuple[int, ...]) -> None:
+        nodes.append(node(action, ee, held, placement))
+        letters.append(letter(placement))
+
     for edge in chain:
         if edge[0] == "wait":
             nodes.append(nodes[-1])
+            letters.append(letters[-1])
         elif edge[0] == "grasp":
             i = edge[1]
             s = pl[i]
             if e != s:
                 if e != inter:
-                    nodes.append(enc.node(Motion.MOVE, inter, None, pl))
-                nodes.append(enc.node(Motion.MOVE, s, None, pl))
-            nodes.append(enc.node(Motion.GRASP, s, None, pl))
+                    add(Motion.MOVE, inter, None, pl)
+                add(Motion.MOVE, s, None, pl)
+            add(Motion.GRASP, s, None, pl)
             pl = pl[:i] + (inter,) + pl[i + 1 :]
-            nodes.append(enc.node(Motion.HOLD, s, i, pl))
+            add(Motion.HOLD, s, i, pl)
             e = s
         else:
             d = edge[1]
             i = pl.index(inter)
             if d != e:
                 if e != inter:
-                    nodes.append(enc.node(Motion.HOLD, inter, i, pl))
-                nodes.append(enc.node(Motion.HOLD, d, i, pl))
-            nodes.append(enc.node(Motion.PLACE, d, i, pl))
+                    add(Motion.HOLD, inter, i, pl)
+                add(Motion.HOLD, d, i, pl)
+            add(Motion.PLACE, d, i, pl)
             pl = pl[:i] + (d,) + pl[i + 1 :]
-            nodes.append(enc.node(Motion.MOVE, d, None, pl))
+            add(Motion.MOVE, d, None, pl)
             e = d
-    return label_path(enc.abs, enc.aut, nodes, stop_at_goal=True, state=z_start)
+    # replay the automaton on the nodes' letters (as label_path, on the integer letters)
+    aut = enc.aut
+    out = [(start, z_start)]
+    z = z_start
+    for v, x in zip(nodes[1:], letters[1:]):
+        z = None if z is None else aut.step(z, x)
+        out.append((v, z))
+        if z in aut.goal:
+            break
+    return out
 
 
 def label_path(
