@@ -62,6 +62,7 @@ from core.planning import load_scene
 from core.planning.ltl import TaskError
 from core.planning.planner import plan_task
 from core.scene import REGION_SHAPES, SceneError
+from core.scene.room import start_room
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -124,8 +125,9 @@ def run(scene, formula: str, prune: bool = False, time_budget: float = 10.0, con
     (a standing order: ``cycles`` turns of its cycle, None until stopped); returns (planning result,
     execution result or None); the execution result carries ``replans`` and ``observed`` (and
     ``standing`` for a standing order). ``on_sample(sample)`` hears every recorded control step (a
-    progress bar)."""
-    result = plan_task(scene, formula, prune=prune, time_budget=time_budget)
+    progress bar). The plan counts with the regions' room where the objects start
+    (:func:`core.scene.room.start_room`)."""
+    result = plan_task(scene, formula, prune=prune, time_budget=time_budget, room=start_room(scene))
     if result.plan is None:
         return result, None
     controller = MotionController(scene, params=ControllerParams(relax=relax))

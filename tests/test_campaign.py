@@ -34,8 +34,8 @@ ROOT = Path(__file__).resolve().parent.parent
 TASKS = "F meat.heat\nF pen.pers  # one transfer each: short runs\n"
 SMALL = ["--runs", "6", "--seed", "7", "--regions", "both", "--shuffle", "--transfers", "1", "--depth", "1", "--no-progress"]
 """The CI campaign: 6 random one-transfer tasks on shuffled, jittered scenes of both shapes."""
-ROW_KEYS = {"index", "seed", "formula", "variant", "wanted_transfers", "disturbances", "satisfiable", "executed", "reason", "message",
-            "transfers", "actions", "actions_executed", "replans", "min_signed_distance", "worst_tilt", "misplaced",
+ROW_KEYS = {"index", "seed", "formula", "variant", "wanted_transfers", "disturbances", "scene", "capacity", "satisfiable",
+            "executed", "reason", "message", "transfers", "actions", "actions_executed", "replans", "min_signed_distance", "worst_tilt", "misplaced",
             "sim_seconds", "planning_seconds", "wall_seconds"}
 
 

@@ -23,6 +23,8 @@ from core.planning.exhaustive import exhaustive_search
 from core.planning.ltl import Automaton
 from core.planning.planner import THESIS_TASKS, plan_task
 from core.scene import Location, ObjectSpec, Scene
+from core.scene.packing import initial_layout
+from core.scene.room import observed_room
 
 SORT_FORMULA = "F(r1.red & r2.red & r3.red & b1.blue & b2.blue & b3.blue)"
 
@@ -35,12 +37,24 @@ def sorting_scene() -> Scene:
     return Scene("sorting", "6 objects into 2 bins of capacity 3", objs, locs)
 
 
-def _median_plan(scene, formula, runs):
+def _median_plan(scene, formula, runs, poses=None):
+    """Median planning seconds over ``runs`` and the last result; with ``poses`` ({object: (x, y)}) the
+    regions' room computed from them every run and timed with the plan (issue 19)."""
     secs, res = [], None
     for _ in range(runs):
-        res = plan_task(scene, formula, time_budget=60.0)
-        secs.append(res.stats["seconds"])
+        t0 = time.perf_counter()
+        room = None if poses is None else observed_room(scene, poses, scene.initial_placement)
+        res = plan_task(scene, formula, time_budget=60.0, room=room)
+        secs.append(time.perf_counter() - t0 if poses is not None else res.stats["seconds"])
     return statistics.median(secs), res
+
+
+def apple_in_the_tray(shape: str) -> Scene:
+    """tidy with the apple in the middle of the tray (issue 19): no room for the pear until it shifts."""
+    tidy = load_scene("tidy").with_regions(shape)
+    centre = tuple(float(v) for v in tidy.location("tray").center[:2])
+    objects = tuple(dataclasses.replace(o, initial="tray", position=centre) if o.name == "apple" else o for o in tidy.objects)
+    return dataclasses.replace(tidy, objects=objects)
 
 
 def bench_shared(runs: int, reference: bool = False) -> dict:
@@ -48,12 +62,19 @@ def bench_shared(runs: int, reference: bool = False) -> dict:
     tidy = load_scene("tidy")
     cases = [(f"tidy: {t.title}", tidy, t.formula) for t in tidy.tasks]
     cases.append(("sorting: 6 objects into 2 bins of 3 (8 more spots)", sorting_scene(), SORT_FORMULA))
+    poses = {}
+    for shape in ("square", "circle"):
+        scene = apple_in_the_tray(shape)
+        what = f"tidy: apple mid-tray ({shape}), room from poses"
+        cases.append((what, scene, "F(pear.tray & apple.tray)"))
+        poses[what] = initial_layout(scene)
     for what, scene, formula in cases:
-        t, res = _median_plan(scene, formula, runs)
+        t, res = _median_plan(scene, formula, runs, poses.get(what))
         row = {"case": what, "formula": formula, "status": res.status, "explored": res.stats["explored"],
                "plan_edges": res.plan.edges if res.plan else None,
                "transfers": len(res.plan.transfers) if res.plan else None, "seconds": t,
-               "abstraction_nodes": Abstraction(scene).node_count()}
+               "abstraction_nodes": Abstraction(scene, room=observed_room(scene, poses[what], scene.initial_placement)
+                                                if what in poses else None).node_count()}
         if reference and scene is tidy:
             t0 = time.perf_counter()
             ref = exhaustive_search(Abstraction(scene), Automaton.from_formula(formula))

@@ -24,10 +24,11 @@ from pathlib import Path
 
 from core.campaign.campaign import comparable, only_run, run_campaign, write_report
 from core.campaign.engines import EngineError, LocalEngine, RayEngine, import_ray
+from core.campaign.generate import GenerationFailed
 from core.campaign.results import CampaignDirError
 from core.campaign.spec import CampaignSpec
 from core.campaign.tasks import GenerationError, RandomTasks, TaskFileError, read_tasks
-from core.campaign.variants import VariantError
+from core.campaign.variants import LAYOUTS, VariantError
 from core.cli import EXIT_BAD_INPUT, EXIT_OK, Parser
 from core.control.actions import RELAX_LEVELS
 from core.control.params import ControllerParams
@@ -55,6 +56,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR", help="campaign directory: results.jsonl, summary.md, plots")
     p.add_argument("--jitter", type=float, default=0.04, metavar="M", help="move each region centre by up to M metres (default: 0.04)")
     p.add_argument("--shuffle", action="store_true", help="shuffle the initial placement of the objects")
+    p.add_argument("--generate", action="store_true",
+                   help="each run draws its own scene on the --scene's robot and table: 2-6 objects, 4-10 labelled locations, "
+                   "capacities 1-3, own region sizes, validated by the scene loader")
+    p.add_argument("--layout", choices=LAYOUTS, default="centres",
+                   help="where objects start inside their regions: the scene's layout or random free spots; random also "
+                   "sets disturbed objects down anywhere inside a region (default: centres)")
     p.add_argument("--regions", choices=(*REGION_SHAPES, "both"), default=None,
                    help="region shape of the runs; both: drawn per run (default: the scene file's)")
     tasks = p.add_mutually_exclusive_group()
@@ -118,6 +125,7 @@ def spec_from_args(args) -> CampaignSpec:
         (not 0 <= args.disturb_rate <= 10, f"--disturb-rate {args.disturb_rate}: give a mean number of disturbances per run, 0 to 10"),
         (args.action_time_limit <= 0, "--action-time-limit must be positive"),
         (args.only is not None and not 0 <= args.only < args.runs, f"--only {args.only}: the campaign has runs 0..{args.runs - 1}"),
+        (args.generate and bool(args.tasks), "--generate draws its own scenes: their tasks are random (--random), not a --tasks file"),
     ]
     for bad, message in checks:
         if bad:
@@ -141,6 +149,8 @@ def spec_from_args(args) -> CampaignSpec:
         action_time_limit=args.action_time_limit,
         relax=args.relax,
         disturb_rate=args.disturb_rate,
+        layout=args.layout,
+        generate=args.generate,
         crash=_crash(),
     )
     spec.setup(args.only or 0)  # the variant rules and task options can be met at all
@@ -199,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
             return _only(spec, out, args.only, args.json)
         with _sigterm_as_ctrl_c():
             results = run_campaign(spec, out, args.runs, engine, progress=not args.no_progress)
-    except (BadInput, TaskFileError, CampaignDirError, EngineError, VariantError, GenerationError) as e:
+    except (BadInput, TaskFileError, CampaignDirError, EngineError, VariantError, GenerationError, GenerationFailed) as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except SceneError as e:

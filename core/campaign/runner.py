@@ -2,7 +2,8 @@
 
 A row (one line of ``results.jsonl``)::
 
-    {"index", "seed", "formula", "variant": {"shape", "centers", "placement"}, "wanted_transfers", "disturbances",
+    {"index", "seed", "formula", "variant": {"shape", "centers", "placement"[, "positions"]}, "wanted_transfers", "disturbances",
+     "scene", "capacity" (the largest capacity of a region the plan places into, 0 for none),
      "satisfiable", "executed", "reason", "message", "transfers", "actions", "actions_executed",
      "replans", "min_signed_distance": {constraint: m or rad}, "worst_tilt", "misplaced",
      "sim_seconds", "planning_seconds", "wall_seconds"}
@@ -77,6 +78,9 @@ def run_one(spec: CampaignSpec, index: int, trace_path=None, stdout_guard=quiet_
         "reason": None if failure is None else failure["reason"],
         "message": None if failure is None else failure["message"],
         "transfers": len(report["transfers"]),
+        "scene": setup.scene.name,
+        "capacity": max((setup.scene.capacity_of(t.dst) for t in getattr(planning.plan, "transfers", ())
+                         if t.dst in setup.scene.location_names), default=0),
         "actions": report["actions"],
         "actions_executed": report["actions_executed"],
         "replans": 0 if execution is None else len(execution.replans),

@@ -10,17 +10,20 @@ same in any process, engine or rerun.
 from __future__ import annotations
 
 import tomllib
+from collections import Counter
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
 
 import numpy as np
 
+from core.campaign.generate import generate_scene
 from core.campaign.tasks import RandomTasks, drawn_transfers, random_task
 from core.campaign.variants import Variant, draw_variant
 from core.control.params import ControllerParams
 from core.execution.taskloop import Disturbance
 from core.planning import scene_from_dict
 from core.scene import Scene
+from core.scene.packing import random_point
 
 VARIANT_STREAM, TASK_STREAM, DISTURB_STREAM = 0, 1, 2
 """Independent random streams of a run (so a task never shifts when the variant rules change)."""
@@ -62,6 +65,11 @@ class CampaignSpec:
     relax: str = ControllerParams.relax
     disturb_rate: float = 0.0
     """Mean number of disturbances (a person moving an object, :class:`core.execution.taskloop.Disturbance`) per run."""
+    generate: bool = False
+    """Each run draws its own scene on the base scene's robot and table (:mod:`core.campaign.generate`)."""
+    layout: str = "centres"
+    """Where objects start (:data:`core.campaign.variants.LAYOUTS`); ``random`` also sets disturbed
+    objects down at random spots inside a region, shared or not."""
     crash: tuple[int, str] | None = field(default=None, compare=False)
     """Fault injection for tests: (index, "exit" | "raise") makes that run kill or fail its worker."""
 
@@ -75,15 +83,25 @@ class CampaignSpec:
 
     def disturbances(self, scene: Scene, rng: np.random.Generator) -> tuple[Disturbance, ...]:
         """Poisson(``disturb_rate``) people, each moving a random object at a uniform time of
-        :data:`DISTURB_WINDOW` to a location that no object starts at."""
-        free = [loc for loc in scene.location_names if loc not in scene.initial_placement.values()]
+        :data:`DISTURB_WINDOW` to a location that no object starts at (its centre); with the random
+        layout to a random spot inside a region that starts with fewer objects than its capacity
+        (:func:`core.scene.packing.random_point` in its relaxed target: anywhere the footprint stays in)."""
+        count = Counter(scene.initial_placement.values())
+        spread = self.layout == "random"
+        free = [loc.name for loc in scene.locations if count[loc.name] < (loc.capacity if spread else 1)]
         if self.disturb_rate <= 0 or not free:
             return ()
         out = []
         for _ in range(int(rng.poisson(self.disturb_rate))):
             t = float(rng.uniform(*DISTURB_WINDOW))
             obj = scene.object_names[int(rng.integers(len(scene.object_names)))]
-            out.append(Disturbance(round(t, 3), obj, free[int(rng.integers(len(free)))]))
+            loc = free[int(rng.integers(len(free)))]
+            where = loc
+            if spread:
+                size = scene.target_side_of(loc) if scene.region_shape == "square" else scene.target_radius_of(loc)
+                xy = random_point(scene.region_shape, scene.location(loc).center, size, rng)
+                where = (round(float(xy[0]), 4), round(float(xy[1]), 4))
+            out.append(Disturbance(round(t, 3), obj, where))
         return tuple(sorted(out, key=lambda d: d.time))
 
     def expected_transfers(self, index: int) -> int:
@@ -98,7 +116,9 @@ class CampaignSpec:
         """The varied scene, variant and formula of run ``index`` (deterministic)."""
         base = self.base_scene
         variant_rng, task_rng, disturb_rng = self.rngs(index)
-        variant = draw_variant(base, variant_rng, self.jitter, self.shuffle, self.shapes)
+        if self.generate:
+            base = generate_scene(base.data, variant_rng)
+        variant = draw_variant(base, variant_rng, self.jitter, self.shuffle, self.shapes, self.layout)
         scene = variant.apply(base)
         people = self.disturbances(scene, disturb_rng)
         if self.tasks is not None:

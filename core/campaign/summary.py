@@ -92,9 +92,13 @@ def summarize(rows: list[dict], campaign: dict, sessions: list[dict]) -> dict:
             f["count"] += 1
     by_shape = defaultdict(list)
     by_transfers = defaultdict(list)
+    by_scene = defaultdict(list)
+    by_capacity = defaultdict(list)
     for r in rows:
         by_shape[(r.get("variant") or {}).get("shape", "?")].append(r)
         by_transfers[transfers_of(r)].append(r)
+        by_scene[r.get("scene") or campaign.get("scene_source") or "?"].append(r)
+        by_capacity[r.get("capacity") or 0].append(r)
     tilt = [math.degrees(r["worst_tilt"]) for r in rows if r.get("worst_tilt") is not None]
     return {
         "scene": campaign.get("scene_source"),
@@ -105,6 +109,8 @@ def summarize(rows: list[dict], campaign: dict, sessions: list[dict]) -> dict:
         "failures": dict(sorted(failures.items(), key=lambda kv: -kv[1]["count"])),
         "by_shape": {k: _rate(v) for k, v in sorted(by_shape.items())},
         "by_transfers": {str(k): _rate(v) for k, v in sorted(by_transfers.items(), key=lambda kv: (kv[0] is None, kv[0] or 0))},
+        "by_scene": {k: _rate(v) for k, v in sorted(by_scene.items())},
+        "by_capacity": {str(k): _rate(v) for k, v in sorted(by_capacity.items())},
         "disturbed": _rate([r for r in rows if r.get("disturbances")]),
         "replans": {"runs": sum(1 for r in rows if r.get("replans")), "total": sum(r.get("replans") or 0 for r in rows)},
         "worst_margin": margins(rows),
@@ -147,6 +153,7 @@ def markdown(s: dict) -> str:
         f"# Campaign: {s['runs']} runs on `{s['scene']}`, seed {s['seed']}",
         "",
         f"Regions {'/'.join(o['shapes'])}, jitter {o['jitter']} m, placement {'shuffled' if o['shuffle'] else 'as in the scene'}, "
+        f"layout {o.get('layout', 'centres')}{', generated scenes' if o.get('generate') else ''}, disturbances {o.get('disturb_rate', 0)} per run, "
         f"{task}. Success = the plan ran to the end and every object rests in the region the plan put it in "
         "(read from MuJoCo). Intervals: 95% Wilson.",
         "",
@@ -165,6 +172,12 @@ def markdown(s: dict) -> str:
     lines += [f"| {k} | {_pct(v)} |" for k, v in s["by_shape"].items()]
     lines += ["", "| transfers | success |", "| ---: | --- |"]
     lines += [f"| {k} | {_pct(v)} |" for k, v in s["by_transfers"].items()]
+    if len(s.get("by_scene", {})) > 1:
+        lines += ["", "| scene (generated: objects-locations-largest capacity) | success |", "| --- | --- |"]
+        lines += [f"| {k} | {_pct(v)} |" for k, v in s["by_scene"].items()]
+    if s.get("by_capacity"):
+        lines += ["", "| largest capacity placed into (0: no place) | success |", "| ---: | --- |"]
+        lines += [f"| {k} | {_pct(v)} |" for k, v in s["by_capacity"].items()]
     lines += [
         "",
         "Worst signed distance per constraint (negative: inside the keep-out side; runs below -1 mm / -1 mrad counted):",

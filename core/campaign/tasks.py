@@ -26,6 +26,7 @@ import numpy as np
 from core.planning.ltl import TaskError, parse_task
 from core.planning.planner import plan_task
 from core.scene import Scene
+from core.scene.room import start_room
 
 PLANNING_BUDGET = 5.0
 """Planning time budget (s) for a drawn formula; the bounded depth keeps real draws far below it."""
@@ -116,10 +117,11 @@ def random_task(scene: Scene, rng: np.random.Generator, options: RandomTasks) ->
     uniformly in ``[min_transfers, max_transfers]``, and that number; deterministic given ``rng``."""
     want = drawn_transfers(rng, options)
     grammar = _Grammar(scene, rng)
+    room = start_room(scene)  # the room where the objects start (issue 19), as the run plans with
     for _ in range(MAX_DRAWS):
         formula = grammar.goal(int(rng.integers(1, options.depth + 1)))
         try:
-            result = plan_task(scene, formula, time_budget=PLANNING_BUDGET)
+            result = plan_task(scene, formula, time_budget=PLANNING_BUDGET, room=room)
         except TaskError:
             continue
         if result.plan is not None and len(result.plan.transfers) == want:

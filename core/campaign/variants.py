@@ -11,7 +11,9 @@ from its row alone. :func:`draw_variant` draws one from a seeded generator:
   L, which hold the circles of radius R <= L/2, at least :data:`REGION_GAP` apart); a draw that breaks
   a rule is drawn again;
 * with ``shuffle`` the objects start at distinct locations drawn uniformly among all locations;
-* the region shape is one of ``shapes`` drawn uniformly.
+* the region shape is one of ``shapes`` drawn uniformly;
+* with ``layout="random"`` every object starts at a random free spot inside its region
+  (:func:`core.scene.packing.random_layout`), not at the centre or the packing's slots.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.scene import Scene
+from core.scene.packing import random_layout
 
 REGION_GAP = 0.005
 """Least clearance (m) between two regions' squares in a variant (ours)."""
@@ -41,25 +44,34 @@ class Variant:
     shape: str
     centers: dict[str, tuple[float, float]]
     placement: dict[str, str]
+    positions: dict[str, tuple[float, float]] | None = None
+    """Where each object's centre starts (``--layout random``); None: the scene's layout."""
 
     def apply(self, scene: Scene) -> Scene:
-        """The base ``scene`` with this variant's regions, centres and initial placement."""
+        """The base ``scene`` with this variant's regions, centres, initial placement and positions."""
         locations = tuple(
             dataclasses.replace(loc, center=np.array([*self.centers[loc.name], 0.0])) for loc in scene.locations
         )
-        objects = tuple(dataclasses.replace(o, initial=self.placement[o.name]) for o in scene.objects)
+        at = self.positions or {}
+        objects = tuple(dataclasses.replace(o, initial=self.placement[o.name], position=at.get(o.name, o.position))
+                        for o in scene.objects)
         return dataclasses.replace(scene.with_regions(self.shape), locations=locations, objects=objects)
 
     def to_json(self) -> dict:
-        return {
+        d = {
             "shape": self.shape,
             "centers": {k: [float(v[0]), float(v[1])] for k, v in self.centers.items()},
             "placement": dict(self.placement),
         }
+        if self.positions is not None:
+            d["positions"] = {k: [float(v[0]), float(v[1])] for k, v in self.positions.items()}
+        return d
 
     @classmethod
     def from_json(cls, d: dict) -> "Variant":
-        return cls(d["shape"], {k: (float(v[0]), float(v[1])) for k, v in d["centers"].items()}, dict(d["placement"]))
+        positions = d.get("positions")
+        return cls(d["shape"], {k: (float(v[0]), float(v[1])) for k, v in d["centers"].items()}, dict(d["placement"]),
+                   None if positions is None else {k: (float(v[0]), float(v[1])) for k, v in positions.items()})
 
 
 def _on_table(scene: Scene, xy: np.ndarray) -> bool:
@@ -74,7 +86,12 @@ def _apart(scene: Scene, xy: np.ndarray, others: list[np.ndarray]) -> bool:
     return all(float(np.max(np.abs(xy - o))) >= scene.square_side + REGION_GAP for o in others)
 
 
-def draw_variant(scene: Scene, rng: np.random.Generator, jitter: float, shuffle: bool, shapes: tuple[str, ...]) -> Variant:
+LAYOUTS = ("centres", "random")
+"""Where objects start: the scene's layout (a region's centre, a shared region's slots) or random spots."""
+
+
+def draw_variant(scene: Scene, rng: np.random.Generator, jitter: float, shuffle: bool, shapes: tuple[str, ...],
+                 layout: str = "centres") -> Variant:
     """One variant of ``scene`` (see the module docstring); deterministic given ``rng``'s state."""
     shape = shapes[int(rng.integers(len(shapes)))]
     placed: list[np.ndarray] = []
@@ -98,4 +115,8 @@ def draw_variant(scene: Scene, rng: np.random.Generator, jitter: float, shuffle:
         placement = {o.name: scene.locations[int(i)].name for o, i in zip(scene.objects, spots)}
     else:
         placement = dict(scene.initial_placement)
-    return Variant(shape, centers, placement)
+    variant = Variant(shape, centers, placement)
+    if layout == "random":
+        drawn = random_layout(variant.apply(scene), rng)
+        variant = dataclasses.replace(variant, positions={k: (float(v[0]), float(v[1])) for k, v in drawn.items()})
+    return variant

@@ -31,9 +31,13 @@ from core.control.errors import RegionFull
 from core.control.params import ConstraintParams
 from core.scene.packing import (
     FreeSpot,
+    RoomGeometry,
     free_spot,
     guard_radius,
+    half_diagonal,
+    keeping_slot,
     reaching,
+    room,
     target_distance,
 )
 from core.steps import ActionKind, ExecutedAction
@@ -42,6 +46,11 @@ __all__ = ["LandingPlanner", "LANDING_FALLBACK"]
 
 LANDING_FALLBACK = np.array([1.0, 0.5, 0.2])
 """Free-disk radii tried, as fractions of ``landing_radius``, before a region counts as full (ours)."""
+LANDING_CLEAR = np.array([(2.0, 1.0), *((f, f) for f in LANDING_FALLBACK)])
+"""(clear radius, disk radius) of the slots a shared region's landing tries, as fractions of
+``landing_radius`` (ours): a disk first with as much free space again round it, then the free disks
+of :data:`LANDING_FALLBACK`. A disk tangent to a neighbour's guard cylinder wedged the held object
+between the guard and the free-space cone 9 mm above the table (a random layout of ``tidy``)."""
 
 
 class LandingPlanner:
@@ -123,6 +132,9 @@ class LandingPlanner:
         if not near.any() and scene.capacity_of(location) <= 1:
             return None
         way_in = centre[:2] - np.asarray(world.regions.get("inter", scene.robot.inter), dtype=float)[:2]
+        slot = self.keeping_spot(location, world, centres[near], way_in)
+        if slot is not None:
+            return slot
         for landing in LANDING_FALLBACK * cp.landing_radius:  # a smaller free disk before giving up
             spot = free_spot(shape, centre, size, centres[near], sep, way_in, float(landing))
             if spot is not None:
@@ -135,6 +147,31 @@ class LandingPlanner:
                 + (f" and {_names(beside)} stand{'s' if len(beside) == 1 else ''} beside it" if beside else "")
                 + f"; a centre needs {sep:.3f} m from each and a free disk of at least {LANDING_FALLBACK[-1] * cp.landing_radius:.3f} m inside the target")
         return FreeSpot(np.array([spot.center[0], spot.center[1], centre[2]]), spot.radius)
+
+    def keeping_spot(self, location: str, world: WorldState, resting: np.ndarray, way_in) -> FreeSpot | None:
+        """In a shared region, the free disk that keeps room for the rest of its capacity (issue 19): the
+        slot farthest along the way in whose object leaves as many more slots as the region still
+        takes (:func:`core.scene.packing.keeping_slot`, the geometry the planner's room counts with,
+        :func:`core.scene.room.observed_room`: its slots, a circle's rim included), the widest disk
+        first; keeping fewer before none. None in a region of capacity 1 or when no slot is free."""
+        scene, cp = self.scene, self.cp
+        inside, _ = self.occupants(location, world)
+        if scene.capacity_of(location) <= 1:
+            return None
+        keep = max(scene.capacity_of(location) - len(inside) - 1, 0)
+        shape = scene.region_shape
+        size = scene.target_side_of(location) if shape == "square" else scene.target_radius_of(location)
+        centre = world.region(location)
+        r = half_diagonal(world.object_size)
+        geometry = RoomGeometry(r, cp.guard_margin, float(LANDING_FALLBACK[-1] * cp.landing_radius))
+        radii = [r] * len(resting)
+        keep = max(min(keep, room(shape, centre, size, resting, radii, geometry, keep + 1) - 1), 0)
+        for k in range(keep, -1, -1):
+            for clear, landing in LANDING_CLEAR * cp.landing_radius:
+                slot = keeping_slot(shape, centre, size, resting, radii, geometry, k, way_in, land=float(clear))
+                if slot is not None:
+                    return FreeSpot(np.array([slot[0], slot[1], centre[2]]), float(landing))
+        return None
 
     def occupants(self, location: str, world: WorldState) -> tuple[list[str], list[str]]:
         """Resting objects whose centre lies in ``location``'s region, and those whose guard reaches into it."""

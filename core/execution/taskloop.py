@@ -47,10 +47,12 @@ from core.execution.executor import (
     region_of,
     tilt,
 )
+from core.execution.setdown import full_at, standing_at
 from core.planning.abstraction import LOOSE, is_loose_location
 from core.planning.ltl import Automaton
 from core.planning.planner import PlanResult, plan_task
 from core.scene import INTER, Scene
+from core.scene.room import observed_room
 from core.steps import ActionKind, ExecutedAction
 
 ON_DEVIATION: dict[ActionKind, str] = {
@@ -113,7 +115,7 @@ class DisturbanceError(ValueError):
 class Disturbance:
     """A person moves ``object`` at simulated time ``time`` to ``where``: a location name (its
     region's centre) or an (x, y) point on the table; the object is set down upright, unless another
-    object stands there (then the person does not do it: :meth:`TaskLoop._standing_at`)."""
+    object stands there (then the person does not do it: :mod:`core.execution.setdown`)."""
 
     time: float
     object: str
@@ -338,8 +340,10 @@ class TaskLoop(Executor):
             self._applied += 1
             point = d.point(self.scene, self.world)
             there = self._standing_at(point, d.object)
-            if there is not None:  # nobody sets an object down into another: MuJoCo would fling them apart
-                self.messages.append(f"{d}: not done, the {there} stands there")
+            full = None if there is not None else full_at(self.scene, self.world, point, d.object)
+            if there is not None or full is not None:  # nobody sets an object down into another (MuJoCo would
+                # fling them apart) nor into a region that holds its capacity
+                self.messages.append(f"{d}: not done, " + (f"the {there} stands there" if there is not None else full))
                 if self.trace is not None:
                     self.trace.mark(self.world.time, "disturbance_skipped", d.object, self.index)
                 continue
@@ -348,20 +352,8 @@ class TaskLoop(Executor):
                 self.trace.mark(self.world.time, "disturbance", d.object, self.index)
 
     def _standing_at(self, point: np.ndarray, moved: str) -> str | None:
-        """The object (not ``moved``; one in the gripper only while it is lower than two sides over the
-        table) whose footprint a cuboid set down at ``point`` would overlap (centres closer than two
-        half-diagonals, l sqrt 2), or None."""
-        l = self.scene.object_size
-        reach = l * math.sqrt(2.0)
-        for name in self.scene.object_names:
-            if name == moved:
-                continue
-            centre = self.world.object_pose(name)[0]
-            if name == self.held and centre[2] > self.scene.table_top + 2.0 * l:
-                continue  # carried high enough to pass over it (lower, it would land on it)
-            if float(np.linalg.norm(centre[:2] - point[:2])) < reach:
-                return name
-        return None
+        """:func:`core.execution.setdown.standing_at` in this loop's world, with its held object."""
+        return standing_at(self.scene, self.world, self.held, point, moved)
 
     def _start_recheck(self) -> StepReport:
         """An action failed in a way an unseen change could explain (:data:`RECHECK`): hold still and look."""
@@ -518,9 +510,10 @@ class TaskLoop(Executor):
             return self._stop("replan_limit", f"{cause}: already replanned {count} times (limit {self.loop.replan_limit})")
         t0 = _time.perf_counter()
         placement = {o: (LOOSE if loc is None else loc) for o, loc in seen.items() if o != held}
+        room = observed_room(self.scene, {o: self.world.object_pose(o)[0] for o in placement}, placement)
         result = plan_task(self.scene, self.formula, prune=self.prune, time_budget=self.loop.replan_budget,
                            placement=placement, held=held, gripper=INTER, automaton_state=self._automaton_position(),
-                           automaton=self.automaton)
+                           automaton=self.automaton, room=room)
         seconds = _time.perf_counter() - t0
         if result.plan is None:
             reason = "violated" if result.status == "no_plan" else "no_plan"

@@ -24,6 +24,7 @@ from math import comb
 from typing import Iterable, NamedTuple
 
 from core.scene import INTER, Scene
+from core.scene.room import RoomTable
 
 
 class Motion(str, Enum):
@@ -94,10 +95,17 @@ def is_loose_location(loc: str) -> bool:
     return loc.startswith(LOOSE + ":")
 
 
+def resting_location(location: str, obj: str) -> str:
+    """The location of its own that an object lying where it was seen in ``location`` occupies while
+    a region's room depends on it (issue 19): labelled like ``location``, grasped from there, never
+    placed into; once grasped, the object is wherever the plan puts it."""
+    return f"{location}@{obj}"
+
+
 class Abstraction:
     """The abstraction of a scene: objects, locations (plus ``inter``), labels, edge rules."""
 
-    def __init__(self, scene: Scene, loose: Iterable[str] = ()):
+    def __init__(self, scene: Scene, loose: Iterable[str] = (), room: dict[str, RoomTable] | None = None):
         self.scene = scene
         self.objects: tuple[str, ...] = scene.object_names
         unknown = sorted(set(loose) - set(self.objects))
@@ -109,18 +117,68 @@ class Abstraction:
         self.capacity: dict[str, int] = {loc.name: loc.capacity for loc in scene.locations}
         """How many objects each location holds at once (§7.2; loose locations hold their object)."""
         self.capacity.update({loose_location(o): 1 for o in self.loose})
-        self.locations: tuple[str, ...] = (*scene.location_names, *(loose_location(o) for o in self.loose))
-        self.all_locations: tuple[str, ...] = (*self.locations, INTER)
         self.label_of: dict[str, str | None] = {loc.name: loc.label for loc in scene.locations}
         self.label_of.update({loose_location(o): None for o in self.loose})
+        self.room: dict[str, RoomTable] = dict(room or {})
+        """Per location, the room its geometry leaves (:func:`core.scene.room.observed_room`; none: its capacity)."""
+        self.resting: dict[str, str] = {}
+        """Object -> its resting location (:func:`resting_location`) while a region's room depends on it."""
+        for table in self.room.values():
+            for b, home in table.home.items():
+                if b in self.objects and home in scene.location_names and b not in self.loose:
+                    self.resting.setdefault(b, resting_location(home, b))
+        self.site: dict[str, str] = {r: r.split("@", 1)[0] for r in self.resting.values()}
+        """Resting location -> the region it lies in (where the gripper grasps it)."""
+        for r, home in self.site.items():
+            self.capacity[r] = 1
+            self.label_of[r] = self.label_of[home]
+        self.locations: tuple[str, ...] = (*scene.location_names, *(loose_location(o) for o in self.loose),
+                                           *self.site)
+        self.all_locations: tuple[str, ...] = (*self.locations, INTER)
         self.label_of[INTER] = None
         self._index = {o: i for i, o in enumerate(self.objects)}
+        self._pinned = {loc: [(self._index[b], self.resting.get(b, loose_location(b))) for b in t.blockers]
+                        for loc, t in self.room.items()}
 
     @classmethod
-    def for_state(cls, scene: Scene, placement: dict[str, str | None] | None) -> "Abstraction":
-        """The abstraction with a loose location for each object that ``placement`` says is loose."""
+    def for_state(cls, scene: Scene, placement: dict[str, str | None] | None,
+                  room: dict[str, RoomTable] | None = None) -> "Abstraction":
+        """The abstraction with a loose location for each object that ``placement`` says is loose, and
+        the regions' ``room`` as seen (:func:`core.scene.room.observed_room`)."""
         loose = [o for o, loc in (placement or {}).items() if loc == LOOSE]
-        return cls(scene, loose)
+        return cls(scene, loose, room)
+
+    # ---- room (issue 19) ----
+    def where_of(self, loc: str) -> str:
+        """The location a placement value stands for (a resting location's region)."""
+        return self.site.get(loc, loc)
+
+    def may_place(self, loc: str, pl: tuple[str, ...]) -> bool:
+        """Rule 4's room test: fewer objects in ``loc`` than its capacity and, with a room table, fewer
+        put down there than its geometry takes beside the blockers still lying where they were seen."""
+        site = self.site
+        if sum(1 for w in pl if w == loc or site.get(w) == loc) >= self.capacity[loc]:
+            return False
+        pinned = self._pinned.get(loc)
+        if pinned is None:
+            return True
+        still = frozenset(self.objects[i] for i, r in pinned if pl[i] == r)
+        return pl.count(loc) < self.room[loc].free[still]
+
+    def may_grasp(self, i: int, pl: tuple[str, ...]) -> bool:
+        """Rule 1's room test: object ``i`` may leave the spot where it was seen unless it blocks a
+        region that already holds objects the plan put down beside it and its leaving would promise
+        more room there. Those objects landed where the blocker left them room; where they lie once
+        it has gone is not known to the abstraction, so the room the blocker frees cannot be counted
+        on (moving it first never costs more transfers)."""
+        for loc, pinned in self._pinned.items():
+            if (i, pl[i]) not in pinned or self.capacity[loc] <= 1 or not pl.count(loc):
+                continue
+            free = self.room[loc].free
+            still = frozenset(self.objects[j] for j, r in pinned if pl[j] == r)
+            if free[still - {self.objects[i]}] > free[still]:
+                return False
+        return True
 
     # ---- location graph (Fig. 3.3) ----
     def adjacent(self, loc: str) -> tuple[str, ...]:
@@ -134,7 +192,7 @@ class Abstraction:
         """A validated placement tuple: the scene's initial one, or ``placement`` (every object on a
         distinct location of the scene, :data:`LOOSE` for a loose object of this abstraction). The
         ``held`` object is at ``inter``; its entry may be omitted, None or ``inter``."""
-        if placement is None and held is None:
+        if placement is None and held is None and not self.resting:
             return tuple(o.initial for o in self.scene.objects)
         if placement is None:
             placement = {o.name: o.initial for o in self.scene.objects}
@@ -159,13 +217,15 @@ class Abstraction:
                 continue
             if loc == LOOSE:
                 loc = loose_location(o)
+            elif o in self.resting and self.site[self.resting[o]] == loc:
+                loc = self.resting[o]
             if loc is None or loc == INTER:
                 raise PlacementError(f"the {o} is at {loc!r} but it is not the held object (held: {held or 'none'})")
             if loc not in self.label_of or (is_loose_location(loc) and loc != loose_location(o)):
                 raise PlacementError(f"{o} at unknown location {loc!r}; valid: {', '.join(self.scene.location_names)} or {LOOSE}")
-            here = seen.setdefault(loc, [])
-            if len(here) >= self.capacity[loc]:
-                cap = self.capacity[loc]
+            here = seen.setdefault(self.where_of(loc), [])
+            if len(here) >= self.capacity[self.where_of(loc)]:
+                cap = self.capacity[self.where_of(loc)]
                 if cap == 1:
                     raise PlacementError(f"{o} and {here[0]} are both at {loc} (one object per location)")
                 raise PlacementError(f"{o}, {', '.join(here)} are all at {loc}, which holds {cap} objects")
@@ -193,7 +253,7 @@ class Abstraction:
             # rule 1: grasp an object at the end-effector location (any of them in a shared region);
             # it goes to inter (the gripper)
             for i, where in enumerate(pl):
-                if where == loc:
+                if (where == loc or self.site.get(where) == loc) and (not self.room or self.may_grasp(i, pl)):
                     out.append(Node(Motion.HOLD, loc, self.objects[i], pl[:i] + (INTER,) + pl[i + 1 :]))
         elif a is Motion.HOLD:
             # rule 2: hold to an adjacent location
@@ -203,7 +263,7 @@ class Abstraction:
                 out.append(Node(Motion.PLACE, loc, held, pl))
         elif a is Motion.PLACE:
             # rule 4: the location must have room (capacity 1: free of other objects); the held object lands there
-            if pl.count(loc) < self.capacity[loc]:
+            if (pl.count(loc) < self.capacity[loc]) if not self.site and not self.room else self.may_place(loc, pl):
                 i = self._index[held]
                 out.append(Node(Motion.MOVE, loc, None, pl[:i] + (loc,) + pl[i + 1 :]))
         else:
@@ -236,7 +296,7 @@ class Abstraction:
         (m) nodes over n times the placements of n-1 objects with one held.
         """
         m, n = len(self.locations), len(self.objects)
-        if self.loose or n > sum(self.capacity.values()) - 1:
+        if self.loose or self.room or n > sum(self.capacity.values()) - 1:
             return self.bfs_node_count()
         caps = [self.capacity[loc] for loc in self.locations]
         return (2 * m + 1) * (placements(caps, n) + n * placements(caps, n - 1))

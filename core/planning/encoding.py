@@ -25,6 +25,21 @@ class Encoding:
             for o in abstraction.objects
         ]
 
+        # where the gripper grasps an object at each placement value (a resting location's region, issue 19)
+        self.site = [self.loc_index[abstraction.where_of(loc)] for loc in abstraction.all_locations]
+        self.rooms = bool(abstraction.site or abstraction.room)
+        """Whether rule 4 asks :meth:`Abstraction.may_place` (a region's room from its geometry) or counts."""
+
+    def may_place(self, d: int, pl: tuple[int, ...]) -> bool:
+        """Rule 4 on integers (:meth:`Abstraction.may_place`)."""
+        A = self.abs.all_locations
+        return self.abs.may_place(A[d], tuple(A[j] for j in pl))
+
+    def may_grasp(self, i: int, pl: tuple[int, ...]) -> bool:
+        """Rule 1's room test on integers (:meth:`Abstraction.may_grasp`)."""
+        A = self.abs.all_locations
+        return self.abs.may_grasp(i, tuple(A[j] for j in pl))
+
     def letter(self, pl: tuple[int, ...]) -> int:
         b = self.bits
         x = 0

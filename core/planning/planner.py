@@ -84,7 +84,7 @@ class Transfer:
         if self.dst is None:
             return f"pick up the {self.object} from {self.src} (the task holds while it is carried)"
         if self.dst == self.src:
-            return f"lift the {self.object} at {self.src} and put it back"
+            return f"shift the {self.object} within {self.src} (to a slot that leaves room)"
         return f"move the {self.object} from {self.src} to {self.dst}"
 
     def to_json(self) -> dict:
@@ -112,10 +112,12 @@ class Plan:
     starts with the rest of that object's transfer (hold, relaxed hold, place, post-place move).
     """
 
-    def __init__(self, objects: tuple[str, ...], path: list[tuple[Node, int]]):
+    def __init__(self, objects: tuple[str, ...], path: list[tuple[Node, int]], site: dict[str, str] | None = None):
         self.objects = objects
+        site = site or {}
         self.nodes: list[PlanNode] = [
-            PlanNode(v.action, v.ee, v.held, v.where(objects), z) for v, z in path
+            PlanNode(v.action, v.ee, v.held, {o: site.get(loc, loc) for o, loc in v.where(objects).items()}, z)
+            for v, z in path
         ]
         self.dfa_run: list[int] = [z for _, z in path]
         self.transfers: list[Transfer] = []
@@ -267,6 +269,7 @@ def plan_task(
     automaton_state: int | frozenset[int] | None = None,
     automaton: Automaton | BuchiAutomaton | None = None,
     bound: float = 1.0,
+    room: dict | None = None,
 ) -> PlanResult:
     """Plan ``formula`` on ``scene`` (a Scene, or a scene name/path for :func:`load_scene`).
 
@@ -281,7 +284,10 @@ def plan_task(
     ``automaton_state`` is the state reached by the word observed so far (its last letter the
     letter of this placement; default: the initial state after reading it). ``automaton`` reuses
     an automaton already built for ``formula`` (with the same ``prune``), so a replan does not
-    translate again. Bad input raises :class:`TaskError` (``core.scene.SceneError`` for a scene).
+    translate again. ``room`` (``{location: core.scene.room.RoomTable}``, from
+    :func:`core.scene.room.observed_room` on the observed poses) is the room each region's geometry
+    leaves; without it every region takes its capacity. Bad input raises :class:`TaskError`
+    (``core.scene.SceneError`` for a scene).
 
     ``bound`` W >= 1: weighted A*, a plan that costs at most W times the optimum (1: optimal). A
     plan's ``stats`` give its ``lower_bound`` on the optimum (in product edges) and ``gap`` = edges
@@ -292,7 +298,7 @@ def plan_task(
     A formula that is not co-safe is a standing order: it is planned as an optimal lasso by
     :func:`core.planning.standing.plan_standing` (``result.lasso``; ``automaton_state`` may then be
     the set of states a nondeterministic automaton's runs have reached; ``prune``,
-    ``heuristic`` and ``bound`` do not apply).
+    ``heuristic``, ``bound`` and ``room`` do not apply: a lasso counts capacities).
     """
     if not isinstance(bound, (int, float)) or isinstance(bound, bool) or not bound >= 1:
         raise TaskError(f"the bound must be a number >= 1, not {bound!r}", hint="e.g. 1.5: at most 1.5 x the optimum")
@@ -310,7 +316,7 @@ def plan_task(
                              placement=placement, held=held, gripper=gripper, automaton_states=automaton_state,
                              automaton=automaton)
     try:
-        abstraction = Abstraction.for_state(scene, placement)
+        abstraction = Abstraction.for_state(scene, placement, room)
         start = abstraction.initial_node(placement, held=held, gripper=gripper)
     except PlacementError as e:
         raise TaskError(str(e), hint=f"locations: {', '.join(scene.location_names)}, or {LOOSE}") from None
@@ -338,10 +344,13 @@ def plan_task(
         stats={"explored": res.explored, "seconds": seconds},
     )
     if res.status == "plan":
-        result.plan = Plan(abstraction.objects, res.path)
+        result.plan = Plan(abstraction.objects, res.path, abstraction.site)
         result.stats.update(optimality_stats(res.extra, result.plan.edges, bound))
     elif res.status == "no_plan":
         result.reason = res.reason or explain_no_plan(automaton, abstraction, res)
+        lacking = [t.why for t in abstraction.room.values() if t.why]
+        if lacking and not res.reason:
+            result.reason += "; " + "; ".join(lacking)
     elif res.status == "timeout":
         lb = res.extra.get("lower_bound")
         result.reason = f"no plan found within the time budget of {time_budget:g} s ({res.explored} nodes explored)"
@@ -394,7 +403,7 @@ def impossibility(pos: int, automaton, abstraction: Abstraction) -> str | None:
             return f"the {obj} in two places at once ({' and '.join(labs)})"
     for lab, objs in by_label.items():
         objs = sorted(objs, key=abstraction.objects.index)  # scene order, whatever Spot's proposition order
-        locs = [loc for loc in abstraction.locations if abstraction.label_of[loc] == lab]
+        locs = [loc for loc in abstraction.locations if abstraction.label_of[loc] == lab and loc not in abstraction.site]
         cap = sum(abstraction.capacity[loc] for loc in locs)
         if len(objs) > cap:
             names = " and ".join(f"the {o}" for o in objs) if len(objs) == 2 else ", ".join(objs)
@@ -403,7 +412,7 @@ def impossibility(pos: int, automaton, abstraction: Abstraction) -> str | None:
                 return f"{names} {'both' if len(objs) == 2 else 'all'} at {lab}, which has only {where}"
             where = locs[0] if len(locs) == 1 else f"the {len(locs)} {lab} locations"
             return f"{len(objs)} objects into {where}, which hold{'s' if len(locs) == 1 else ''} {cap} ({names})"
-    if len(by_obj) > 0 and sum(len(v) for v in by_obj.values()) > sum(abstraction.capacity.values()):
+    if len(by_obj) > 0 and sum(len(v) for v in by_obj.values()) > sum(c for loc, c in abstraction.capacity.items() if loc not in abstraction.site):
         return "more objects placed than the locations hold"
     return None
 

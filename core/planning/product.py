@@ -145,8 +145,9 @@ def search(
             remember(enc, heur)
     htab = heur.table if heur is not None else None
     # the relaxed graph when it is small (the thesis's searches, unchanged), else the placement
-    # bound and the symmetry of empty locations (issue #24)
-    pb = placement_bound(enc) if heuristic and htab is None else None
+    # bound and the symmetry of empty locations (issue #24); not with resting locations (issue 19):
+    # the bound counts a grasp where the object's location is, not the region it lies in
+    pb = placement_bound(enc) if heuristic and htab is None and not abstraction.site else None
     pbound = pb.value if pb is not None else None
     pgrasp = pb.grasp_value if pb is not None else None
     K = len(automaton.propositions)
@@ -158,10 +159,14 @@ def search(
     placeable = [j for j, loc in enumerate(abstraction.locations) if loc in abstraction.placeable]
     cap = [abstraction.capacity[loc] for loc in abstraction.locations]
     # empty locations that no object's letter and no capacity tells apart are interchangeable: a
-    # place tries one of each kind (the last, as the search without this pruning would pop first)
-    kind = [(cap[d], tuple(bits[i][d] for i in range(n))) for d in range(m)]
+    # place tries one of each kind (the last, as the search without this pruning would pop first);
+    # a region whose room the geometry decides (issue 19) is a kind of its own
+    kind = [(cap[d], tuple(bits[i][d] for i in range(n)),
+             abstraction.locations[d] if abstraction.locations[d] in abstraction.room else None) for d in range(m)]
     placeable_set = frozenset(placeable)
     prune = SYMMETRY and pbound is not None
+    site, rooms, may_place, may_grasp = enc.site, enc.rooms, enc.may_place, enc.may_grasp
+    pinning = bool(abstraction.room)
 
     powB = [B**i for i in range(n)]
     code0 = sum(j * powB[i] for i, j in enumerate(pl0))
@@ -233,7 +238,8 @@ def search(
                         c += 1
                     reach.append((zz, c))
                 for i in range(n):
-                    s = pl[i]
+                    r = pl[i]
+                    s = site[r]  # where the gripper grasps it (its own resting location lies in a region)
                     zz, c = reach[0 if e == s else (1 if e == inter else 2)]
                     if zz is None:
                         continue
@@ -241,15 +247,17 @@ def search(
                     if zz in goals:
                         goal_at(c, k, edge)
                         continue
-                    x2 = x & ~bits[i][s]
+                    if pinning and not may_grasp(i, pl):
+                        continue
+                    x2 = x & ~bits[i][r]
                     zz = step(zz, x2)
                     if zz is None:
                         continue
                     if zz in goals:
                         goal_at(c + 1, k, edge)
                         continue
-                    aux2 = i * (K + 1) + bits[i][s].bit_length()
-                    relax(1, pl[:i] + (inter,) + pl[i + 1 :], code + (inter - s) * powB[i], s, zz, x2, aux2, c + 1, k, edge, i)
+                    aux2 = i * (K + 1) + bits[i][r].bit_length()
+                    relax(1, pl[:i] + (inter,) + pl[i + 1 :], code + (inter - r) * powB[i], s, zz, x2, aux2, c + 1, k, edge, i)
             else:
                 # object i just grasped at e: carry it to a free location d, PLACE, MOVE (empty) at d
                 i = pl.index(inter)
@@ -260,7 +268,7 @@ def search(
                 back = kind[e] if prune and e in placeable_set and e not in pl else None
                 for d in reversed(placeable):
                     here = pl.count(d)
-                    if here >= cap[d]:
+                    if (not may_place(d, pl)) if rooms else here >= cap[d]:
                         continue
                     if here == 0 and d != e and prune:
                         if kind[d] == back or kind[d] in seen_kinds:
@@ -331,7 +339,7 @@ def _reconstruct(enc: Encoding, info: dict, goal: tuple, start: Node, z_start: i
             letters.append(letters[-1])
         elif edge[0] == "grasp":
             i = edge[1]
-            s = pl[i]
+            s = enc.site[pl[i]]
             if e != s:
                 if e != inter:
                     add(Motion.MOVE, inter, None, pl)

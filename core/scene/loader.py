@@ -33,7 +33,15 @@ from core.scene.model import (
     TaskPreset,
     region_overlap,
 )
-from core.scene.packing import circle_fit, square_fit
+from core.scene.packing import (
+    RoomGeometry,
+    circle_fit,
+    half_diagonal,
+    initial_layout,
+    square_fit,
+    target_distance,
+)
+from core.scene.packing import room as packing_room
 
 TaskCheck = Callable[[str, Scene], "str | None"]
 """What is wrong with a preset's formula on a scene (a sentence), or None when it is a valid task."""
@@ -205,8 +213,17 @@ def scene_from_dict(data: dict, source: str = "<scene>", allow_empty: bool = Fal
         if l_radius - size * math.sqrt(2) / 2 <= 0:
             r.fail(f"{key}.circle_radius", f"{l_radius} leaves no room for a cuboid of side {size}: need R > l*sqrt(2)/2")
         for shape_key, fits in (("square_side", square_fit(l_side, size)), ("circle_radius", circle_fit(l_radius, size))):
+            what = f"side {l_side:g}" if shape_key == "square_side" else f"radius {l_radius:g}"
+            if capacity > 1 and fits >= capacity:  # the landing's room (issue 19): what the robot can really put down
+                shape_name = "square" if shape_key == "square_side" else "circle"
+                target = l_side - size * math.sqrt(2) if shape_name == "square" else l_radius - size * math.sqrt(2) / 2
+                geometry = RoomGeometry(half_diagonal(size))
+                landed = packing_room(shape_name, (0.0, 0.0), target, [], [], geometry, capacity)
+                if capacity > landed:
+                    r.fail(f"{key}.capacity", f"{capacity} cuboids of side {size:g} cannot be put down one by one in a "
+                           f"{shape_name} region of {what}: the landing keeps their centres {geometry.pitch:.3f} m apart "
+                           f"inside the relaxed target, which takes {landed}; make `{shape_key}` larger or the capacity smaller")
             if capacity > fits:
-                what = f"side {l_side:g}" if shape_key == "square_side" else f"radius {l_radius:g}"
                 r.fail(f"{key}.capacity", f"{capacity} cuboids of side {size:g} do not surely fit in a {shape_key.split('_')[0]} "
                        f"region of {what} (at most {fits}: each needs a disk of radius l*sqrt(2)/2 = {size * math.sqrt(2) / 2:.3f}); "
                        f"make `{shape_key}` larger or the capacity smaller")
@@ -226,8 +243,9 @@ def scene_from_dict(data: dict, source: str = "<scene>", allow_empty: bool = Fal
             r.fail(key, f"bad object name {oname!r}: use letters, digits and _")
         if not isinstance(od, dict):
             r.fail(key, "must be a table with at least `at`")
-        r.unknown(od, key, {"at", "colour"})
+        r.unknown(od, key, {"at", "colour", "position"})
         at = r.string(od, f"{key}.at")
+        position = tuple(float(v) for v in r.vector(od, f"{key}.position", 2)) if "position" in od else None
         if at not in loc_names:
             r.fail(f"{key}.at", f"unknown location {at!r}; valid: {', '.join(loc_names)}")
         cap = locations[loc_names.index(at)].capacity
@@ -235,7 +253,7 @@ def scene_from_dict(data: dict, source: str = "<scene>", allow_empty: bool = Fal
             held = ", ".join(repr(o) for o in taken[at])
             r.fail(f"{key}.at", f"location {at!r} already holds {held} (its capacity is {cap})")
         taken.setdefault(at, []).append(oname)
-        objects.append(ObjectSpec(oname, at, r.colour(od, f"{key}.colour"), size))
+        objects.append(ObjectSpec(oname, at, r.colour(od, f"{key}.colour"), size, position))
 
     scene = Scene(
         name=name,
@@ -252,7 +270,40 @@ def scene_from_dict(data: dict, source: str = "<scene>", allow_empty: bool = Fal
     scene = dataclasses.replace(scene, tasks=_tasks(scene, data, r, check_task))
     if "robot" not in data:
         return scene
-    return _with_geometry(scene, data, r)
+    scene = _with_geometry(scene, data, r)
+    _check_start(scene, r)
+    return scene
+
+
+def _check_start(scene: Scene, r: _Reader) -> None:
+    """The start must hold what the file claims (issue 19): a given ``position`` lies inside its
+    location's region (the relaxed target, in both shapes) and clear of every other footprint, and the
+    objects of a location can be laid out (:func:`core.scene.packing.initial_layout`)."""
+    l = scene.object_size
+    given = [o for o in scene.objects if o.position is not None]
+    for o in given:
+        loc = scene.location(o.initial)
+        for shape in ("square", "circle"):
+            size = scene.target_side_of(loc.name) if shape == "square" else scene.target_radius_of(loc.name)
+            if target_distance(shape, loc.center, size, np.array([o.position]))[0] > 1e-9:
+                where = f"the square of side {size:.3f} m" if shape == "square" else f"the disk of radius {size:.3f} m"
+                r.fail(f"objects.{o.name}.position", f"{list(o.position)} is not inside {loc.name}'s {shape} region: "
+                       f"the centre must lie in {where} around {loc.center[:2].tolist()} (the relaxed target), so the footprint stays in")
+    for shape in ("square", "circle"):
+        try:
+            layout = initial_layout(scene, shape)
+        except ValueError as e:
+            loc = str(e).split("'")[1]
+            first = next(o for o in scene.objects if o.initial == loc)
+            r.fail(f"objects.{first.name}.at", f"with {shape} regions {e}")
+        for i, a in enumerate(scene.objects):
+            for b in scene.objects[i + 1:]:
+                if a.position is None and b.position is None:
+                    continue
+                if float(np.linalg.norm(layout[a.name] - layout[b.name])) < l * math.sqrt(2) - 1e-9:
+                    o = a if a.position is not None else b
+                    r.fail(f"objects.{o.name}.position", f"the {a.name} and the {b.name} would stand on each other "
+                           f"(centres closer than l*sqrt(2) = {l * math.sqrt(2):.3f} m)")
 
 
 def _tasks(scene: Scene, data: dict, r: _Reader, check_task: TaskCheck | None) -> tuple[TaskPreset, ...]:

@@ -33,12 +33,14 @@ class SceneError(ValueError):
 
 @dataclass(frozen=True)
 class ObjectSpec:
-    """A manipulable cuboid (side ``size``) and the location it starts at."""
+    """A manipulable cuboid (side ``size``) and the location it starts at; ``position`` (x, y) where
+    its centre starts on the table (None: laid out by :func:`core.scene.packing.initial_layout`)."""
 
     name: str
     initial: str
     colour: str = "#888888"
     size: float = 0.08
+    position: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)

@@ -22,13 +22,23 @@ near edge, left the last free disk behind the first two, and the descent to it s
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import ConvexHull, QhullError
 
 GRID_STEP = 0.0025
 """Spacing (m) of the candidate centres searched in the target region."""
+ROOM_STEP = 0.005
+"""Spacing (m) of the slot grid on which :func:`room` and :func:`keeping_slots` search packings."""
+GUARD_MARGIN = 0.01
+"""The held-object guard's margin (m): ``ConstraintParams.guard_margin`` (a test keeps them equal)."""
+LANDING_MIN = 0.002
+"""The narrowest free disk (m) a relaxed hold lands in: ``LANDING_FALLBACK[-1] * landing_radius`` of
+:mod:`core.control.landing` (a test keeps them equal)."""
 
 
 def half_diagonal(size: float) -> float:
@@ -58,15 +68,15 @@ def target_distance(shape: str, center: np.ndarray, size: float, xy: np.ndarray)
     return np.maximum(np.linalg.norm(d, axis=1) - size, 0.0)
 
 
-def _candidates(shape: str, center: np.ndarray, size: float, inset: float) -> np.ndarray:
+def _candidates(shape: str, center: np.ndarray, size: float, inset: float, step: float = GRID_STEP) -> np.ndarray:
     """Grid points (k x 2) of the target region shrunk by ``inset``."""
     half = size / 2.0 if shape == "square" else size
     reach = half - inset
     if reach < 0:
         return np.zeros((0, 2))
-    n = int(math.floor(reach / GRID_STEP))
-    ticks = np.arange(-n, n + 1) * GRID_STEP
-    if n * GRID_STEP < reach - 1e-9:
+    n = int(math.floor(reach / step))
+    ticks = np.arange(-n, n + 1) * step
+    if n * step < reach - 1e-9:
         ticks = np.r_[-reach, ticks, reach]
     gx, gy = np.meshgrid(ticks, ticks)
     pts = np.c_[gx.ravel(), gy.ravel()]
@@ -108,33 +118,212 @@ def _xy(points) -> np.ndarray:
     return a.reshape(-1, a.shape[-1])[:, :2] if a.size else np.zeros((0, 2))
 
 
-def initial_layout(scene, shape: str | None = None, margin: float = 0.01, landing: float = 0.01) -> dict[str, np.ndarray]:
-    """Starting centres (x, y) of every object: alone at its location's centre; several in one
-    location packed by :func:`free_spot` from the region's (+x, +y) corner, in scene order, as far
-    apart as they fit: the guard radius plus the landing disk (what the controller keeps), else the
-    sum of the half-diagonals (footprints never touch), else one side plus 2 mm."""
+# ---- room: how many more objects a region takes, where the others really are (issue 19) ---------
+
+
+@dataclass(frozen=True)
+class RoomGeometry:
+    """What the landing keeps between objects (:mod:`core.control.landing`): an incoming object's
+    footprint ``radius`` (its half-diagonal), the guard ``margin`` and the narrowest landing disk
+    ``landing``. A new centre lies in the relaxed target shrunk by ``landing``, at least
+    ``radius + r_j + margin + landing`` from every resting centre j (the free disk it lands in), and
+    two new centres at least ``2 radius + margin + 2 landing`` apart (each lands anywhere in its disk)."""
+
+    radius: float
+    margin: float = GUARD_MARGIN
+    landing: float = LANDING_MIN
+    step: float = ROOM_STEP
+
+    def clearance(self, resting_radii) -> np.ndarray:
+        """Least distance from a new slot centre to each resting centre."""
+        return self.radius + np.asarray(resting_radii, dtype=float) + self.margin + self.landing
+
+    @property
+    def pitch(self) -> float:
+        """Least distance between two new slot centres."""
+        return 2.0 * self.radius + self.margin + 2.0 * self.landing
+
+
+def slot_grid(shape: str, center, size: float, resting, resting_radii, geometry: RoomGeometry) -> np.ndarray:
+    """The slot centres (k x 2) of a target region (``shape``, ``center``, ``size`` as in
+    :func:`free_spot`) that are clear of the ``resting`` centres (k x 2 or 3, radii ``resting_radii``)."""
+    pts = _candidates(shape, center, size, geometry.landing, geometry.step)
+    reach = size - geometry.landing
+    if shape != "square" and reach > 0:  # the rim, where a circle's packings lie
+        k = max(8, int(math.ceil(2.0 * math.pi * reach / geometry.step)))
+        a = np.arange(k) * (2.0 * math.pi / k)
+        pts = np.r_[pts, np.asarray(center, dtype=float)[:2] + reach * np.c_[np.cos(a), np.sin(a)]]
+    resting = _xy(resting)
+    if len(resting) and len(pts):
+        need = np.broadcast_to(geometry.clearance(resting_radii), (len(resting),))
+        gap = np.linalg.norm(pts[:, None, :] - resting[None, :, :], axis=2) - need[None, :]
+        pts = pts[np.all(gap >= -1e-12, axis=1)]
+    return pts
+
+
+def _diameter(pts: np.ndarray) -> float:
+    """The largest distance between two of the points (k x 2, k >= 1): over their convex hull's vertices."""
+    if len(pts) > 24:
+        try:
+            pts = pts[ConvexHull(pts).vertices]
+        except QhullError:  # all on one line: its two ends
+            d = pts - pts[0]
+            axis = d[int(np.argmax(np.einsum("ij,ij->i", d, d)))]
+            t = d @ axis
+            pts = pts[[int(np.argmin(t)), int(np.argmax(t))]]
+    d = pts[:, None, :] - pts[None, :, :]
+    return float(np.sqrt(np.max(np.einsum("ijk,ijk->ij", d, d))))
+
+
+def _packing_size(pts: np.ndarray, pitch: float, limit: int) -> int:
+    """The most of the points ``pts`` (k x 2) pairwise ``pitch`` apart, up to ``limit``. Exact: a pair
+    exists iff their diameter reaches ``pitch``; a larger packing is searched over its first point,
+    the points farthest from their centroid first (packings lie on the rim)."""
+    if limit <= 0 or not len(pts):
+        return 0
+    if limit == 1 or len(pts) == 1 or _diameter(pts) < pitch - 1e-12:
+        return 1
+    if limit == 2:
+        return 2
+    d = pts - pts.mean(axis=0)
+    pts = pts[np.argsort(-np.einsum("ij,ij->i", d, d), kind="stable")]
+    best = 2
+    for a in range(len(pts)):
+        rest = pts[a + 1:]
+        rest = rest[np.linalg.norm(rest - pts[a], axis=1) >= pitch - 1e-12]
+        if len(rest) + 1 <= best:
+            continue
+        best = max(best, 1 + _packing_size(rest, pitch, limit - 1))
+        if best >= limit:
+            return limit
+    return best
+
+
+def room(shape: str, center, size: float, resting, resting_radii, geometry: RoomGeometry, limit: int) -> int:
+    """How many more objects (footprint ``geometry.radius``) a target region takes beside the
+    ``resting`` ones, up to ``limit``: the largest set of :func:`slot_grid` slots pairwise
+    ``geometry.pitch`` apart (exact on the slot grid)."""
+    if limit <= 0:
+        return 0
+    if not len(_xy(resting)):
+        return _empty_room(shape, round(float(size), 9), geometry, limit)
+    return _packing_size(slot_grid(shape, center, size, resting, resting_radii, geometry), geometry.pitch, limit)
+
+
+@functools.lru_cache(maxsize=256)
+def _empty_room(shape: str, size: float, geometry: RoomGeometry, limit: int) -> int:
+    """:func:`room` of a region that holds nothing (it depends on its shape and size alone)."""
+    return _packing_size(slot_grid(shape, (0.0, 0.0), size, [], [], geometry), geometry.pitch, limit)
+
+
+def keeping_slot(shape: str, center, size: float, resting, resting_radii, geometry: RoomGeometry, keep: int,
+                 direction, land=None) -> np.ndarray | None:
+    """The slot (x, y) farthest along ``direction`` that an object may land in so that ``keep`` more
+    still fit after it (the first slot of a packing of ``1 + keep``), or None. ``land`` (default
+    ``geometry.landing``) is the radius of the disk it lands in around that slot; the slots kept for
+    the others are :func:`slot_grid`'s, at least ``pitch + land - landing`` from it."""
+    land = geometry.landing if land is None else float(land)
+    first = slot_grid(shape, center, size, resting, resting_radii, dataclasses.replace(geometry, landing=land))
+    if not len(first):
+        return None
+    order = np.argsort(-(first @ np.asarray(direction, dtype=float)[:2]), kind="stable")
+    if keep <= 0:
+        return first[order[0]].copy()
+    later = slot_grid(shape, center, size, resting, resting_radii, geometry)
+    if not len(later):
+        return None
+    reach = geometry.pitch + land - geometry.landing
+    for i in order:
+        near = later[np.linalg.norm(later - first[i], axis=1) >= reach - 1e-12]
+        if _packing_size(near, geometry.pitch, keep) >= keep:
+            return first[i].copy()
+    return None
+
+
+def initial_layout(scene, shape: str | None = None, geometry: RoomGeometry | None = None) -> dict[str, np.ndarray]:
+    """Starting centres (x, y) of every object: its scene ``position`` if the file gives one; alone in
+    a location of capacity 1 at its centre; in a shared region (capacity > 1) at slots that keep the
+    room for the whole capacity (:func:`keeping_slots`), each the one farthest towards the region's
+    (+x, +y) corner, in scene order. Raises ValueError naming the location when they do not fit."""
     shape = shape or scene.region_shape
-    out: dict[str, np.ndarray] = {}
+    l = scene.object_size
+    geometry = geometry or RoomGeometry(half_diagonal(l))
+    out: dict[str, np.ndarray] = {o.name: np.array(o.position[:2], dtype=float)
+                                  for o in scene.objects if getattr(o, "position", None) is not None}
     for loc in scene.locations:
-        names = [o.name for o in scene.objects if o.initial == loc.name]
+        names = [o.name for o in scene.objects if o.initial == loc.name and o.name not in out]
+        if not names:
+            continue
         c = np.asarray(loc.center, dtype=float)
-        if len(names) == 1:
+        if loc.capacity <= 1 and len(names) == 1 and not any(o.initial == loc.name for o in scene.objects if o.name in out):
             out[names[0]] = c[:2].copy()
             continue
         size = scene.target_side_of(loc.name) if shape == "square" else scene.target_radius_of(loc.name)
-        l = scene.object_size
-        for sep in (guard_radius(l, l, margin) + landing, 2 * half_diagonal(l), l + 0.002):
-            placed: list[np.ndarray] = []
-            for _ in names:
-                spot = free_spot(shape, c, size, placed, sep, (1.0, 1.0), 0.0)
-                if spot is None:
-                    break
-                placed.append(spot.center[:2])
-            if len(placed) == len(names):
-                break
-        else:
-            raise ValueError(f"location {loc.name!r}: {len(names)} objects of side {l} do not fit in its region")
-        out.update(zip(names, placed))
+        placed = [out[o.name] for o in scene.objects if o.initial == loc.name and o.name in out]
+        keep_total = max(loc.capacity, len(names) + len(placed))
+        for name in names:
+            keep, best = keep_total - len(placed) - 1, None
+            while keep >= 0 and best is None:  # a tighter start (less room kept) before giving up
+                best = keeping_slot(shape, c, size, placed, [half_diagonal(l)] * len(placed), geometry, keep, (1.0, 1.0))
+                keep -= 1
+            if best is None:
+                raise ValueError(f"location {loc.name!r}: {len(names) + len(placed)} objects of side {l} do not fit in its region")
+            out[name] = best
+            placed.append(best)
+    return out
+
+
+RANDOM_GAP = 0.005
+"""Least gap (m) between two footprint disks in a :func:`random_layout` (ours: they never touch)."""
+RANDOM_DRAWS = 200
+"""Draws of one object's centre before :func:`random_layout` falls back to :func:`initial_layout`'s."""
+
+
+def random_point(shape: str, center, size: float, rng: np.random.Generator) -> np.ndarray:
+    """A centre (x, y) drawn uniformly in a relaxed target (``shape``, ``center``, ``size`` as in
+    :func:`free_spot`): the footprint of an object standing there lies in the region."""
+    c = np.asarray(center, dtype=float)[:2]
+    if shape == "square":
+        return c + rng.uniform(-size / 2.0, size / 2.0, 2)
+    r, a = size * math.sqrt(float(rng.random())), 2.0 * math.pi * float(rng.random())
+    return c + r * np.array([math.cos(a), math.sin(a)])
+
+
+def _keeps_room(xy, placed, grid: np.ndarray, apart: float, later: int) -> bool:
+    """Whether a centre ``xy`` stands ``apart`` from the ``placed`` ones and leaves ``later`` grid slots
+    pairwise ``apart`` beside it."""
+    if placed and float(np.min(np.linalg.norm(np.array(placed) - xy, axis=1))) < apart:
+        return False
+    rest = grid[np.linalg.norm(grid - xy, axis=1) >= apart - 1e-12]
+    return later == 0 or _packing_size(rest, apart, later) >= later
+
+
+def random_layout(scene, rng: np.random.Generator, shape: str | None = None, gap: float = RANDOM_GAP) -> dict[str, np.ndarray]:
+    """Starting centres (x, y) drawn where a person would put things (issue 19): each object uniformly
+    in its location's relaxed target, its footprint disk ``gap`` clear of those already drawn and
+    leaving room for the objects of its location still to come (on a grid of :data:`ROOM_STEP`); after
+    :data:`RANDOM_DRAWS` misses at a random grid point that does. Deterministic given ``rng``; raises
+    ValueError naming the location when its objects cannot stand apart."""
+    shape = shape or scene.region_shape
+    apart = 2.0 * half_diagonal(scene.object_size) + gap
+    spacing = RoomGeometry(apart / 2.0, margin=0.0, landing=0.0)  # pitch = apart, slots on the target
+    out: dict[str, np.ndarray] = {}
+    for loc in scene.locations:
+        names = [o.name for o in scene.objects if o.initial == loc.name]
+        size = scene.target_side_of(loc.name) if shape == "square" else scene.target_radius_of(loc.name)
+        placed: list[np.ndarray] = []
+        for k, name in enumerate(names):
+            later = len(names) - k - 1
+            grid = slot_grid(shape, loc.center, size, placed, [apart / 2.0] * len(placed), spacing)
+            draws = (random_point(shape, loc.center, size, rng) for _ in range(RANDOM_DRAWS))
+            xy = next((p for p in draws if _keeps_room(p, placed, grid, apart, later)), None)
+            if xy is None:
+                xy = next((grid[i] for i in rng.permutation(len(grid)) if _keeps_room(grid[i], placed, grid, apart, later)), None)
+            if xy is None:
+                raise ValueError(f"location {loc.name!r}: {len(names)} objects of side {scene.object_size} cannot stand "
+                                 f"{gap * 1000:.0f} mm apart in its region")
+            placed.append(np.asarray(xy, dtype=float))
+            out[name] = placed[-1]
     return out
 
 
