@@ -267,6 +267,7 @@ def test_a_search_that_runs_low_on_time_turns_greedy_and_proves_its_gap(monkeypa
     a = Automaton.from_formula(text)
     optimum = search(Abstraction(scene), a, time_budget=None).edges
     monkeypatch.setattr(anytime, "ANYTIME_SHARE", 0.0)  # greedy from the first check on
+    monkeypatch.setattr(product, "SYMMETRY", False)  # with its orbits it ends before the first check
     res = search(Abstraction(scene), a, time_budget=120.0)
     assert res.status == "plan" and res.extra["greedy"]
     lb = res.extra["lower_bound"]
@@ -343,3 +344,35 @@ def test_the_bound_after_a_grasp_counted_from_the_placement_before_equals_the_fu
                     assert pb.grasp_value(pl, i, z) == pb.value(1, child, pl[i], z), (perm, pl, i)
                     checked += 1
     assert checked > 1000
+
+
+def _classes(scene, text):
+    from core.planning.symmetry import ObjectClasses
+
+    return ObjectClasses(Encoding(Abstraction(scene), Automaton.from_formula(text))).classes
+
+
+def test_objects_the_task_treats_alike_are_interchangeable_and_no_others():
+    sorting, formula = small_sorting(2)  # r0 r1 b0 b1
+    assert _classes(sorting, formula) == ((0, 1), (2, 3))
+    assert _classes(sorting, "F(r0.red & X F r1.red)") == ((2, 3),)  # r0 before r1: not alike (b0, b1 unnamed)
+    assert _classes(sorting, "F(r0.red & r1.red) & !b0.blue U r0.red") == ()  # r0 named apart, b0 named, b1 alone
+    assert _classes(sorting, "F(r0.red & r1.red) & !b0.blue U (r0.red | r1.red)") == ((0, 1),)
+    assert _classes(table_scene(4, "t4"), "F(o0.l1 & o1.l0)") == ((2, 3),)  # the unnamed ones
+
+
+def test_sorting_with_interchangeable_objects_is_optimal_and_explores_less(placement_only, monkeypatch):
+    """One state per orbit of interchangeable objects: the exhaustive optimum on small sorting tasks,
+    fewer explored nodes than without the symmetry; the large sorting rows proven optimal."""
+    for scene, text in (small_sorting(2), (small_sorting(2)[0], "F(r0.red & r1.red & b0.spot) & F(b1.spot)")):
+        a = Automaton.from_formula(text)
+        ref = exhaustive_search(Abstraction(scene), a, time_budget=60.0)
+        orbits = search(Abstraction(scene), a)
+        monkeypatch.setattr(product, "SYMMETRY", False)
+        plain = search(Abstraction(scene), a)
+        monkeypatch.setattr(product, "SYMMETRY", True)
+        assert orbits.edges == plain.edges == ref.edges and ref.status == "plan", text
+        assert orbits.explored < plain.explored, text
+    _, s, f = sorting_case(12)
+    r = plan_task(s, f, time_budget=None)
+    assert r.status == "plan" and r.stats["gap"] == 1.0 and len(r.plan.transfers) == transfer_lower_bound(s, r.automaton)

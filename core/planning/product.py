@@ -47,6 +47,11 @@ path of no greater cost to a state of equal distance):
    e and d). In particular an object that no proposition names need not move between locations
    that no proposition names. (It may still have to move *off* a location that some object must
    reach, or to free a location of another kind, so that case is not pruned.)
+
+3. *Interchangeable objects are searched once per orbit*: objects that the automaton cannot tell
+   apart (:mod:`core.planning.symmetry`, e.g. the red objects of a sorting task) are swapped by an
+   automorphism of the product that fixes every automaton state, so a state's key sorts each
+   class's locations and the plan is mapped back to the real objects step by step.
 """
 
 from __future__ import annotations
@@ -58,6 +63,7 @@ from core.planning.encoding import Encoding
 from core.planning.heuristic import RELAXED_LIMIT, Heuristic, cached_heuristic, relaxed_size, remember
 from core.planning.ltl import Automaton
 from core.planning.placement_bound import placement_bound
+from core.planning.symmetry import object_classes
 from core.scene import INTER
 
 SYMMETRY = True
@@ -167,6 +173,10 @@ def search(
     prune = SYMMETRY and pbound is not None
     site, rooms, may_place, may_grasp = enc.site, enc.rooms, enc.may_place, enc.may_grasp
     pinning = bool(abstraction.room)
+    # interchangeable objects (core.planning.symmetry): one state per orbit, keyed by its sorted code;
+    # not where a region's room depends on which objects lie in it (issue 19)
+    orbit = object_classes(enc) if prune and not pinning else None
+    orbit = orbit if orbit else None
 
     powB = [B**i for i in range(n)]
     code0 = sum(j * powB[i] for i, j in enumerate(pl0))
@@ -175,7 +185,7 @@ def search(
     info: dict[int, tuple] = {}  # key -> (phase, placement, code, ee, z, letter, parent key, macro edge)
 
     def relax(ph, pl, code, e, z, x, aux, g, parent, edge, grasped=None) -> None:
-        k = ((code * B + e) * nz + z) * 2 + ph
+        k = (((code if orbit is None else orbit.code(pl, code, powB)) * B + e) * nz + z) * 2 + ph
         old = best.get(k)
         if old is not None and old <= g:
             return
@@ -194,14 +204,15 @@ def search(
         if hv >= INF:
             return
         best[k] = g
-        info[k] = (ph, pl, code, e, z, x, aux, parent, edge)
+        # the last entry: the placement the edge was taken from (the parent's, in the parent's orbit)
+        info[k] = (ph, pl, code, e, z, x, aux, parent, edge, None if parent is None else info[parent][1])
         weights.push(g, hv, (g, k))
 
     def goal_at(c, k, edge) -> None:
-        weights.push(c, 0, (-1, (k, edge, c)))
+        weights.push(c, 0, (-1, (k, edge, c, info[k][1])))
 
     relax(ph0, pl0, code0, e0, z0, x0, aux0, 0, None, None)
-    h_start = hval.get(((code0 * B + e0) * nz + z0) * 2 + ph0, 0)
+    h_start = hval.get((((code0 if orbit is None else orbit.code(pl0, code0, powB)) * B + e0) * nz + z0) * 2 + ph0, 0)
     explored = 0
     goal = None
     try:
@@ -218,7 +229,7 @@ def search(
             explored += 1
             if explored % CHECK_EVERY == 0:
                 weights.check(explored, best, hval)
-            ph, pl, code, e, z, x, aux, _, _ = info[k]
+            ph, pl, code, e, z, x, aux = info[k][:7]
             # wait: read the current letter once more (a location self-loop), if that changes z
             z1 = step(z, x)
             if z1 is not None and z1 != z:
@@ -308,19 +319,21 @@ def search(
     lb = cost if weights.exact else weights.lower_bound(best, hval, h_start, cost)
     extra = optimality(cost, lb, bound)
     extra["greedy"] = weights.greedy
-    return SearchResult("plan", path=_reconstruct(enc, info, goal, start_node, z0), explored=explored, extra=extra)
+    return SearchResult("plan", path=_reconstruct(enc, info, goal, start_node, z0, orbit), explored=explored, extra=extra)
 
 
-def _reconstruct(enc: Encoding, info: dict, goal: tuple, start: Node, z_start: int) -> list[tuple[Node, int]]:
-    """Expand the macro edges back into abstraction nodes and replay the automaton on them."""
-    parent, last, _ = goal
-    chain = [last]
+def _reconstruct(enc: Encoding, info: dict, goal: tuple, start: Node, z_start: int, orbit=None) -> list[tuple[Node, int]]:
+    """Expand the macro edges back into abstraction nodes and replay the automaton on them. With
+    interchangeable objects (``orbit``), a grasp taken from a placement of the parent's orbit grasps
+    the object of the real placement at the same location (module doc of core.planning.symmetry)."""
+    parent, last, _, gen = goal
+    chain = [(last, gen)]
     k = parent
     while True:
-        p, edge = info[k][7:]
+        p, edge, gen = info[k][7:]
         if p is None:
             break
-        chain.append(edge)
+        chain.append((edge, gen))
         k = p
     chain.reverse()
     _, pl, _, e = info[k][:4]
@@ -333,12 +346,12 @@ def _reconstruct(enc: Encoding, info: dict, goal: tuple, start: Node, z_start: i
         nodes.append(node(action, ee, held, placement))
         letters.append(letter(placement))
 
-    for edge in chain:
+    for edge, gen in chain:
         if edge[0] == "wait":
             nodes.append(nodes[-1])
             letters.append(letters[-1])
         elif edge[0] == "grasp":
-            i = edge[1]
+            i = edge[1] if orbit is None else orbit.match(edge[1], gen, pl)
             s = enc.site[pl[i]]
             if e != s:
                 if e != inter:
