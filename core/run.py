@@ -203,10 +203,9 @@ def _readable(report: dict) -> str:
     status = "task done" if report["executed"] else "FAILED"
     if report.get("standing") and report["executed"]:
         status = "standing order kept"
-    lines.append(
-        f"executed: {status}: {report['actions_executed']}/{report['actions']} actions, "
-        f"{report['sim_seconds']:.1f} s simulated in {report['wall_seconds']:.1f} s"
-    )
+    done = (f"{report['actions_executed']} actions" if report.get("standing")  # the plan's count is its prefix's
+            else f"{report['actions_executed']}/{report['actions']} actions")
+    lines.append(f"executed: {status}: {done}, {report['sim_seconds']:.1f} s simulated in {report['wall_seconds']:.1f} s")
     if report["failure"] is not None:
         lines.append(f"failure:  {report['failure']['message']}")
     lines.append("objects:")

@@ -168,11 +168,12 @@ class Studio:
             "pause": g(self.run_tab.press_pause),
             "step": g(self.run_tab.press_step),
             "reset": g(self.run_tab.press_reset),
+            "stop": g(self.run_tab.press_stop),
             "person": g(lambda: self.run_tab.move_by_hand(ui.person["object"].value, ui.person["to"].value)),
         }
         """Every button press, guarded: what the page and the tests call."""
         for name, button in [("plan", ui.plan), ("replan", ui.replan), ("cancel", ui.cancel), ("run", ui.run),
-                             ("pause", ui.pause), ("step", ui.step), ("reset", ui.reset)]:
+                             ("pause", ui.pause), ("step", ui.step), ("reset", ui.reset), ("stop", ui.stop)]:
             button.on_click(lambda _, name=name: self.commands[name]())
         ui.person["move"].on_click(lambda _: self.commands["person"]())
         for kind, button in ui.downloads.items():
@@ -287,6 +288,8 @@ class Studio:
         ui.step.disabled = not m.allows(Event.STEP)
         ui.pause.disabled = not m.allows(Event.PAUSE)
         ui.reset.disabled = not m.allows(Event.RESET) or m.phase is Phase.IDLE
+        ui.stop.visible = standing = self.task_tab.standing
+        ui.stop.disabled = not (standing and self.live is not None and m.phase in (Phase.RUNNING, Phase.PAUSED, Phase.STEPPING))
 
     # ---- the stream loop ----------------------------------------------------------------------------
     def static_snapshot(self) -> Snapshot:
@@ -334,7 +337,8 @@ class Studio:
             if snap.action_index != self._last_action:
                 self._last_action = snap.action_index
                 if self.plan is not None and live is not None:
-                    done = len(self.plan.actions) if self.machine.phase is Phase.SUCCEEDED else (snap.action_index or 0)
+                    self.task_tab.show_cycles()
+                    done = len(self.task_tab.actions()) if self.machine.phase is Phase.SUCCEEDED else (snap.action_index or 0)
                     current = None if self.machine.phase is Phase.SUCCEEDED else snap.action_index
                     self.task_tab.render_plan(current, done)
                     self.task_tab.draw_automaton()
@@ -346,7 +350,8 @@ class Studio:
             return
         self._last_plot = now
         i = snap.action_index
-        self.plots.update(snap, f"Action {i + 1}: {self.plan.actions[i]}")
+        actions = self.task_tab.actions()
+        self.plots.update(snap, f"Action {i + 1}: {actions[i]}" if i < len(actions) else f"Action {i + 1}")
 
     def serve(self, stop: threading.Event | None = None) -> None:
         """The stream loop: one :meth:`tick` every 1/FPS seconds until ``stop`` is set."""

@@ -36,6 +36,7 @@ COLOURS = {
     "visited": "#cfe8ff",
     "edge": "#9a9a9a",
     "run_edge": "#1f6fd6",
+    "cycle_edge": "#1a9c5b",
     "label": "#333333",
     "initial": "#444444",
 }
@@ -62,10 +63,13 @@ class AutomatonGraph:
 
 
 def graph_from_automaton(automaton) -> AutomatonGraph:
-    """An :class:`AutomatonGraph` from a ``core.planning.ltl.Automaton`` (pruned or not, §7.2)."""
+    """An :class:`AutomatonGraph` from a ``core.planning.ltl.Automaton`` (pruned or not, §7.2; double
+    circles: its goal states) or a standing order's ``core.planning.omega.BuchiAutomaton`` (double
+    circles: its accepting states, visited forever)."""
     edges = tuple((int(e.src), int(e.dst), str(e.label)) for e in automaton.edges)
+    accepting = automaton.accepting if getattr(automaton, "kind", None) == "buchi" else automaton.goal
     return AutomatonGraph(
-        tuple(int(s) for s in automaton.states), int(automaton.initial), frozenset(int(s) for s in automaton.goal), edges
+        tuple(int(s) for s in automaton.states), int(automaton.initial), frozenset(int(s) for s in accepting), edges
     )
 
 
@@ -223,15 +227,19 @@ def automaton_svg(
     current: int | None = None,
     run: tuple[int, ...] = (),
     title: str = "",
+    cycle: tuple[int, ...] = (),
 ) -> str:
-    """Inline SVG of ``graph``; ``current`` is filled, the edges along ``run`` are drawn in blue.
+    """Inline SVG of ``graph``; ``current`` is filled, the edges along ``run`` are drawn in blue, those
+    of a standing order's accepting ``cycle`` (states in order, the last followed by the first) in
+    green (class ``edge cycle``).
 
     Initial state: an incoming arrow; goal states (a good prefix ends there): a double circle (thesis Fig. 3.4 style).
     Every edge has a ``<title>`` with its full label (hover tooltip).
     """
     pos = layered_layout(graph)
-    run_edges = {(a, b) for a, b in zip(run, run[1:])}
-    visited = set(run)
+    cycle_edges = {(a, b) for a, b in zip(cycle, cycle[1:] + cycle[:1])}
+    run_edges = {(a, b) for a, b in zip(run, run[1:])} | cycle_edges
+    visited = set(run) | set(cycle)
     xs = [x for x, _ in pos.values()]
     ys = [y for _, y in pos.values()]
     w = max(xs) + NODE_RADIUS + MARGIN + 150
@@ -245,7 +253,7 @@ def automaton_svg(
         *(
             f'<marker id="arrow-{name}" viewBox="0 0 10 10" refX="9" refY="5" markerWidth="8" '
             f'markerHeight="8" markerUnits="userSpaceOnUse" orient="auto-start-reverse"><path d="M0,0 L10,5 L0,10 z" fill="{COLOURS[name]}"/></marker>'
-            for name in ("edge", "run_edge", "initial")
+            for name in ("edge", "run_edge", "cycle_edge", "initial")
         ),
         "</defs>",
     ]
@@ -268,10 +276,10 @@ def automaton_svg(
             bend = _clear_bend(pos[s], pos[d], bend, others)
             path, mid = _edge_path(pos[s], pos[d], bend)
             mid = _label_spot(pos[s], pos[d], bend, _short(label), [xy for v, xy in pos.items()]) or mid
-        colour = COLOURS["run_edge"] if on_run else COLOURS["edge"]
-        marker = "run_edge" if on_run else "edge"
+        kind = "cycle_edge" if (s, d) in cycle_edges else "run_edge" if on_run else "edge"
+        colour, marker = COLOURS[kind], kind
         width = 2.6 if on_run else 1.2
-        cls = "edge run" if on_run else "edge"
+        cls = "edge cycle" if kind == "cycle_edge" else "edge run" if on_run else "edge"
         out.append(
             f'<path class="{cls}" d="{path}" fill="none" stroke="{colour}" stroke-width="{width}" '
             f'marker-end="url(#arrow-{marker})"><title>{s} → {d}: {html.escape(label)}</title></path>'
@@ -282,7 +290,7 @@ def automaton_svg(
             anchor = "start" if s == d else "middle"
             labels.append(
                 f'<text x="{mid[0]:.1f}" y="{mid[1]:.1f}" font-size="9" text-anchor="{anchor}" '
-                f'fill="{COLOURS["run_edge"] if on_run else COLOURS["label"]}" paint-order="stroke" '
+                f'fill="{colour if on_run else COLOURS["label"]}" paint-order="stroke" '
                 f'stroke="#fff" stroke-width="3">{html.escape(_short(label))}<title>{html.escape(label)}</title></text>'
             )
     out.extend(hits)  # over the edges, under the states: hovering near an edge finds it (studio.automaton_explorer)

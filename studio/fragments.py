@@ -85,16 +85,23 @@ def propositions(scene_propositions) -> str:
 
 
 def plan_view(summary: str, actions: list[ExecutedAction], current: int | None, done_upto: int, stats: str,
-              plan_id: int = 0, transfers: int | None = None) -> str:
+              plan_id: int = 0, transfers: int | None = None, summary_lines: bool = False) -> str:
     """The plan: the transfers in words, then the action list with the current action highlighted.
 
     ``transfers`` is the plan's transfer count (default: one per summary line); with none, the
-    summary is a sentence ("nothing to do: ..."), not a numbered transfer.
+    summary is a sentence ("nothing to do: ..."), not a numbered transfer. ``summary_lines``: the
+    summary is shown line by line as it is (a standing order's lasso: "then again and again:").
     """
     lines = [s for s in summary.splitlines() if s.strip()]
     n = len(lines) if transfers is None else transfers
-    body = (f'<ol data-studio="transfers" style="margin:3px 0 4px 18px;padding:0">{"".join(f"<li>{html.escape(s)}</li>" for s in lines)}</ol>'
-            if n else f'<div data-studio="transfers" style="margin:3px 0 4px 0">{html.escape(" ".join(lines))}</div>')
+    if summary_lines:
+        body = ('<div data-studio="transfers" style="margin:3px 0 4px 0;white-space:pre-wrap">'
+                f'{html.escape(chr(10).join(lines))}</div>')
+    elif n:
+        body = f'<ol data-studio="transfers" style="margin:3px 0 4px 18px;padding:0">{"".join(f"<li>{html.escape(s)}</li>" for s in lines)}</ol>'
+    else:
+        body = f'<div data-studio="transfers" style="margin:3px 0 4px 0">{html.escape(" ".join(lines))}</div>'
+
     out = [
         f'<div data-studio="plan" data-plan-id="{plan_id}" style="{BOX};background:#f6f8fa;border:1px solid #e1e4e8">',
         f'<div><b>Plan</b> ({n} transfer{"s" if n != 1 else ""}, {len(actions)} action{"s" if len(actions) != 1 else ""})</div>',
@@ -113,6 +120,14 @@ def plan_view(summary: str, actions: list[ExecutedAction], current: int | None, 
         out.append(f'<div{cls} data-action="{i}" style="{style};padding:0 3px">{mark}{i + 1}. {html.escape(str(a))}</div>')
     out.append("</div></div>")
     return "".join(out)
+
+
+def cycle_counter(phase: str | None, done: int) -> str:
+    """A standing order's counter: the lasso's part running now and the turns of its cycle done."""
+    part = "the prefix (what comes first)" if phase == "prefix" else f"turn {done + 1} of the cycle"
+    return (f'<div data-studio="cycles" data-cycles="{int(done)}" data-phase="{html.escape(str(phase))}" '
+            f'style="{BOX};border:1px solid #1a9c5b">Standing order: <b>{int(done)}</b> turn{"s" if done != 1 else ""} '
+            f'of the cycle done; now {html.escape(part)}</div>')
 
 
 def run_status(phase: str, text: str, detail: str = "") -> str:

@@ -87,6 +87,10 @@ class Panels:
     person: dict = field(default_factory=dict)
     """The Run tab's "A person moves" controls: ``object`` and ``to`` dropdowns, ``move`` button
     (what a drag does, to an exact place: during a run the task loop replans)."""
+    stop: viser.GuiButtonHandle = None
+    """Stop: ends a standing order's run (shown while one is planned)."""
+    cycles: viser.GuiHtmlHandle = None
+    """A standing order's cycle counter (``data-studio="cycles"``)."""
 
 
 def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panels:
@@ -119,6 +123,8 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
     with tabs.add_tab("Run", viser.Icon.PLAYER_PLAY):
         run = gui.add_button("Run", icon=viser.Icon.PLAYER_PLAY, color="green")
         pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
+        stop = gui.add_button("Stop the standing order", icon=viser.Icon.PLAYER_STOP, color="red", visible=False,
+                              hint="a standing order (G F ...) runs until stopped: end it here")
         step = gui.add_button("Step (one action)", icon=viser.Icon.PLAYER_TRACK_NEXT)
         reset = gui.add_button("Reset", icon=viser.Icon.REFRESH)
         speed_dd = gui.add_dropdown(
@@ -128,6 +134,7 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
                                  hint="place: only the hold into the target region (the thesis); all: every step "
                                  "that can be relaxed (the next Run)")
         run_status = gui.add_html(fragments.run_status("idle", "choose a task and press Plan"))
+        cycles = gui.add_html("")
         replan = gui.add_button("Plan again from the current state", icon=viser.Icon.ROUTE)
         with gui.add_folder("A person moves an object", expand_by_default=False):
             person = {
@@ -164,5 +171,6 @@ def build_panels(server: viser.ViserServer, scene: Scene, speed: float) -> Panel
         preset, sentence, formula, task_error, propositions, prune, plan, cancel, progress, planning_text, plan_view,
         run, pause, step, reset, speed_dd, run_status, replan, downloads,
         regions, show_trunk, show_trail, drag_mode, rich_lighting, detailed_look, prims,
-        show_pruned, automaton, plots_tab, scene_tab, relax=relax, tabs=tabs, bound=bound, person=person,
+        show_pruned, automaton, plots_tab, scene_tab, relax=relax, tabs=tabs, bound=bound, person=person, stop=stop,
+        cycles=cycles,
     )

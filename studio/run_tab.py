@@ -88,6 +88,23 @@ class RunTab:
             self.studio.live.pause()
         self.studio._say_run("paused", f"at t = {self.studio.live.sim_time if self.studio.live else 0:.2f} s")
 
+    def press_stop(self) -> None:
+        """End a standing order's run (it never ends by itself): the arm stays where it is, the run
+        counts as done after the turns of its cycle made so far."""
+        live = self.studio.live
+        if live is None or not getattr(live.runner, "standing", False):
+            raise Refused("Stop ends a standing order's run; a task ends by itself (Pause or Reset stop it)")
+        if self.studio.machine.phase not in (Phase.RUNNING, Phase.PAUSED, Phase.STEPPING):
+            raise Refused(f"nothing to stop: the run is {self.studio.machine.phase.value}")
+        live.pause()
+
+        def end(runner) -> str:
+            live.finished = True  # between two control periods: the thread advances it no more
+            return runner.stop()
+
+        said = live.with_runner(end)
+        self.handle_report(StepReport("done", said, None))
+
     def press_reset(self) -> None:
         self.studio.machine.fire(Event.RESET)
         self.close_live()
@@ -175,6 +192,12 @@ class RunTab:
         elif report.status == "done":
             self.studio.machine.fire(Event.DONE)
             t = self.studio.live.sim_time if self.studio.live else 0.0
+            if self.studio.live is not None and getattr(self.studio.live.runner, "standing", False):
+                n = self.studio.live.runner.cycles_done
+                self.studio._say_run("succeeded", f"the standing order held for {n} turn{'s' if n != 1 else ''} of its cycle "
+                                     f"in {t:.1f} simulated seconds", report.message)
+                self.studio._set_buttons()
+                return
             said = list(getattr(getattr(self.studio.live.runner, "executor", None), "messages", ())) if self.studio.live else []
             done = sum(1 for r in getattr(getattr(self.studio.live.runner, "executor", None), "records", ()) if r.status == "done") \
                 if self.studio.live else len(self.studio.plan.actions)

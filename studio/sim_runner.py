@@ -16,6 +16,7 @@ import numpy as np
 from core.control.controller import MotionController
 from core.control.params import ControllerParams
 from core.execution.executor import Executor, cone_angle
+from core.execution.standing_loop import StandingLoop
 from core.execution.taskloop import TaskLoop
 from core.scene import Scene
 from core.sim.world import SimWorld
@@ -35,6 +36,9 @@ def make_runner(scene: Scene, plan, start_positions: dict[str, np.ndarray] | Non
     """A runner for ``plan`` with objects at ``start_positions`` and regions at ``region_centres``, at
     relax level ``relax`` (``core.control.actions.RELAX_LEVELS``).
 
+    A standing order's ``planning`` (``planning.lasso``) gets the :class:`StandingLoop`, which runs
+    its cycle until :meth:`ExecutorRunner.stop`.
+
     ``placement`` (object -> location) is where the plan starts, when it was planned from a moved
     state (``plan_task(..., placement=...)``); the scene's initial placement otherwise. With
     ``planning`` (the ``PlanResult`` of ``plan``) the runner is the task loop, which replans when
@@ -47,7 +51,9 @@ def make_runner(scene: Scene, plan, start_positions: dict[str, np.ndarray] | Non
         for name, p in (start_positions or {}).items():
             world.move_object(name, p, UPRIGHT)
         controller = MotionController(scene, params=ControllerParams(relax=relax))
-        if planning is not None and planning.plan is plan:
+        if planning is not None and planning.plan is plan and planning.lasso is not None:
+            executor = StandingLoop(scene, planning, cycles=None, world=world, controller=controller, record=True)
+        elif planning is not None and planning.plan is plan:
             executor = TaskLoop(scene, planning, world=world, controller=controller, record=True)
         else:
             executor = Executor.from_plan(scene, plan, world=world, controller=controller, record=True)
@@ -71,6 +77,41 @@ class ExecutorRunner:
     def automaton_state(self) -> int | None:
         """The automaton state of the word observed so far (task loop), None for a plain executor."""
         return getattr(self.executor, "z", None) if isinstance(self.executor, TaskLoop) else None
+
+    @property
+    def standing(self) -> bool:
+        """Whether this run is a standing order's (runs until :meth:`stop`)."""
+        return isinstance(self.executor, StandingLoop)
+
+    @property
+    def automaton_states(self) -> frozenset[int]:
+        """The set of automaton states the observed word reaches (one for a task's loop)."""
+        if isinstance(self.executor, StandingLoop):
+            return frozenset(self.executor.states)
+        z = self.automaton_state
+        return frozenset() if z is None else frozenset({z})
+
+    @property
+    def cycles_done(self) -> int:
+        """Turns of a standing order's cycle done so far (0 for a task)."""
+        return int(getattr(self.executor, "cycles_done", 0))
+
+    @property
+    def phase(self) -> str | None:
+        """A standing order's ``prefix`` or ``cycle``; None for a task."""
+        return self.executor.phase if isinstance(self.executor, StandingLoop) else None
+
+    @property
+    def actions(self) -> list:
+        """The actions executed and to come (the task loop splices replans and turns in)."""
+        return list(self.executor.actions)
+
+    def stop(self) -> str:
+        """End a standing order's run now (the page's Stop); returns what the loop said."""
+        if not isinstance(self.executor, StandingLoop):
+            raise ValueError("only a standing order is stopped: a task ends when it is done")
+        self.executor.stop("stopped by the Stop button")
+        return self.executor.messages[-1]
 
     def news(self) -> list[str]:
         """What the task loop did since the last call ("the salad was moved ... — replanned: ...")."""

@@ -185,38 +185,91 @@ class TaskTab:
         self.draw_automaton()
         n = len(self.studio.plan.actions)
         ready = f"plan of {n} action{'s' if n != 1 else ''}: press Run or Step"
+        if r.lasso is not None:
+            m = len(r.lasso.turn.actions)
+            ready = (f"standing order: {n} action{'s' if n != 1 else ''} first, then a cycle of {m} again and again "
+                     "until you press Stop: press Run or Step")
         if self.studio._stopped_by_plan:
             self.studio._say_run("ready", STOPPED_BY_PLAN, ready)
         else:
             self.studio._say_run("ready", ready)
         self.studio._stopped_by_plan = False
 
+    @property
+    def standing(self) -> bool:
+        """Whether the plan is a standing order's (a lasso: it runs until Stop)."""
+        result = self.studio.outcome.result if self.studio.outcome is not None else None
+        return self.studio.plan is not None and getattr(result, "lasso", None) is not None and result.plan is self.studio.plan
+
+    def actions(self) -> list:
+        """The actions of the run (replans and a standing order's turns spliced in), else the plan's."""
+        live = self.studio.live
+        if live is not None and hasattr(live.runner, "actions"):
+            return live.with_runner(lambda r: r.actions)
+        return list(self.studio.plan.actions) if self.studio.plan is not None else []
+
+    def show_cycles(self) -> None:
+        """A standing order's cycle counter: which part of the lasso runs and the turns done."""
+        live = self.studio.live
+        if not self.standing:
+            self.studio.ui.cycles.content = ""
+            return
+        done, phase = (live.with_runner(lambda r: (r.cycles_done, r.phase)) if live is not None and hasattr(live.runner, "standing")
+                       else (0, "prefix"))
+        self.studio.ui.cycles.content = fragments.cycle_counter(phase, done)
+
     def render_plan(self, current: int | None, done_upto: int) -> None:
         if self.studio.plan is None:
             return
+        result = self.studio.outcome.result if self.studio.outcome is not None else None
+        lasso = result.lasso if self.standing else None
+        summary = lasso.summary() if lasso is not None else self.studio.plan.summary()
+        transfers = len(lasso.lead.transfers) + len(lasso.turn.transfers) if lasso is not None else len(self.studio.plan.transfers)
         self.studio.ui.plan_view.content = fragments.plan_view(
-            self.studio.plan.summary(), list(self.studio.plan.actions), current, done_upto, self.studio._stats_text, self.studio.plan_count,
-            transfers=len(self.studio.plan.transfers),
+            summary, self.actions(), current, done_upto, self.studio._stats_text, self.studio.plan_count,
+            transfers=transfers, summary_lines=lasso is not None,
         )
+        self.show_cycles()
 
     def draw_automaton(self) -> None:
         if self.studio.outcome is None or self.studio.outcome.result is None:
             return
         want = bool(self.studio.ui.show_pruned.value)
+        planned = self.studio.outcome.result.automaton
+        if getattr(planned, "kind", None) == "buchi":
+            want = planned.pruned  # a standing order's Büchi automaton is drawn as planned
         if want not in self.studio.automata:
             self.studio.automata[want] = Automaton.from_formula(self.studio.outcome.result.automaton.formula, prune=want)
         a = self.studio.automata[want]
         planned = self.studio.outcome.result.automaton
         run = tuple(self.studio.plan.dfa_run) if (self.studio.plan is not None and a is planned) else ()
         current = self.current_dfa_state() if a is planned else None
+        cycle = self.automaton_cycle() if a is planned else ()
         title = f"{'pruned' if a.pruned else 'full'} automaton: {a.num_states} states, {a.num_edges} edges"
+        if cycle:
+            title = f"Büchi automaton: {a.num_states} states, {a.num_edges} edges; the accepting cycle in green"
         if a is not planned:
             title += " (not the one planned on)"
         graph = graph_from_automaton(a)
-        svg = automaton_svg(graph, current=current, run=run, title=title)
+        svg = automaton_svg(graph, current=current, run=run, title=title, cycle=cycle)
         self.studio._svg = svg
         self.studio._drawings += 1
         self.studio.ui.automaton.content = explorer_html(svg, graph, self.studio._drawings)
+
+    def automaton_cycle(self) -> tuple[int, ...]:
+        """A standing order's accepting cycle as automaton states (the lasso's cycle, repeats merged;
+        the last is followed by the first), from the lasso the run follows now."""
+        if not self.standing:
+            return ()
+        lasso = self.studio.outcome.result.lasso
+        live = self.studio.live
+        if live is not None and hasattr(live.runner, "standing"):
+            lasso = live.with_runner(lambda r: r.executor.lasso)
+        states = [int(n.dfa_state) for n in lasso.cycle]
+        merged = tuple(s for i, s in enumerate(states) if i == 0 or s != states[i - 1])
+        if len(merged) > 1 and merged[0] == merged[-1]:
+            merged = merged[:-1]
+        return merged
 
     def current_dfa_state(self) -> int | None:
         """The automaton state of the observed run (the task loop's), else the one reached once the

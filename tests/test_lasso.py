@@ -246,3 +246,17 @@ def test_lassos_from_random_states_with_capacities_are_optimal():
             cycle = [set(A.true_propositions(v)) for v, _ in res.cycle]
             assert lasso_satisfies(text, [before] + word, cycle), text
     assert plans >= 15
+
+
+@pytest.mark.parametrize("name", ["assistive", "tidy"])
+def test_every_scene_has_standing_presets_that_plan_as_lassos_spot_accepts(name):
+    """Each scene offers standing orders as presets (issue 22), each with a sentence; each plans as
+    an optimal-cost lasso whose word Spot accepts (the exhaustive lasso search on the cheapest)."""
+    scene = load_scene(name)
+    standing = [t for t in scene.tasks if not is_cosafe(parse_task(t.formula, scene))]
+    assert standing, f"{name} has no standing-order preset"
+    for t in standing:
+        assert t.sentence.endswith("."), t.title
+        res = plan_task(scene, t.formula)
+        assert res.status == "plan" and res.standing, (t.title, res.reason)
+        assert_lasso(scene, t.formula, res)

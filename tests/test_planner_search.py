@@ -129,7 +129,7 @@ def test_plans_are_optimal_against_exhaustive_bfs(assistive, task):
     for prune in (False, True):
         res = plan_task(assistive, THESIS_TASKS[task], prune=prune)
         assert res.status == "plan" and res.plan.edges == ref.edges
-    assert search(A, a, heuristic=False).edges == ref.edges
+    assert search(A, a, heuristic=False, time_budget=None).edges == ref.edges
 
 
 @pytest.mark.parametrize("task", [1, 2, 3, 4])

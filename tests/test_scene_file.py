@@ -58,8 +58,9 @@ def test_writer_is_read_back_by_tomllib_exactly():
 
 def test_thesis_tasks_come_from_the_scene_file():
     scene = load_scene("assistive")
-    assert [t.title for t in scene.tasks] == ["Task 1", "Task 2", "Task 3", "Task 4"]
-    assert {int(t.title[-1]): t.formula for t in scene.tasks} == THESIS_TASKS
+    thesis = [t for t in scene.tasks if t.title.startswith("Task ")]
+    assert [t.title for t in thesis] == ["Task 1", "Task 2", "Task 3", "Task 4"]
+    assert {int(t.title[-1]): t.formula for t in thesis} == THESIS_TASKS
     assert all(t.sentence for t in scene.tasks)
 
 

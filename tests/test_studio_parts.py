@@ -21,7 +21,8 @@ from studio.automaton_view import (
 from studio.run_state import TRANSITIONS, Event, Phase, Refused, RunStateMachine
 from studio.tasks import CUSTOM, preset_by_title, preset_titles
 
-THESIS_TASKS = load_scene("assistive").tasks
+THESIS_TASKS = [t for t in load_scene("assistive").tasks if t.title.startswith("Task ")]
+STANDING = ("Keep the book", "Alternate the meat", "Salad, never with the meat")
 
 
 SPEC = Path(__file__).resolve().parents[2] / "shared" / "SPEC.md"
@@ -37,7 +38,7 @@ def spot_graph(formula: str) -> AutomatonGraph:
 
 def test_presets_are_the_thesis_tasks_of_the_scene_file():
     scene = load_scene("assistive")
-    assert preset_titles(scene) == ["Task 1", "Task 2", "Task 3", "Task 4", CUSTOM]
+    assert preset_titles(scene) == ["Task 1", "Task 2", "Task 3", "Task 4", *STANDING, CUSTOM]
     sizes = {"Task 1": (3, 5), "Task 2": (8, 20), "Task 3": (4, 7), "Task 4": (28, 218)}  # Table 6.1
     for t in THESIS_TASKS:
         g = spot_graph(t.formula)

@@ -25,6 +25,7 @@ from pathlib import Path
 from core.campaign.campaign import comparable, only_run, run_campaign, write_report
 from core.campaign.engines import EngineError, LocalEngine, RayEngine, import_ray
 from core.campaign.generate import GenerationFailed
+from core.campaign.lasso_check import STANDING_CYCLES
 from core.campaign.results import CampaignDirError
 from core.campaign.spec import CampaignSpec
 from core.campaign.tasks import GenerationError, RandomTasks, TaskFileError, read_tasks
@@ -67,6 +68,9 @@ def build_parser() -> argparse.ArgumentParser:
     tasks = p.add_mutually_exclusive_group()
     tasks.add_argument("--tasks", metavar="FILE", help="formulas, one a line (# comments); run i takes line i mod count")
     tasks.add_argument("--random", action="store_true", help="random satisfiable co-safe formulas (the default)")
+    p.add_argument("--standing", action="store_true",
+                   help="with --random: random standing orders (G F, F G, safety parts: any LTL, planned as lassos); "
+                        f"each run makes the prefix and {STANDING_CYCLES} turns of its cycle, judged by Spot on the observed lasso")
     p.add_argument("--depth", type=int, default=RandomTasks.depth, metavar="D",
                    help=f"nesting depth of random formulas, 1-4 (default: {RandomTasks.depth})")
     p.add_argument("--transfers", default=f"{RandomTasks.min_transfers}-{RandomTasks.max_transfers}", metavar="A-B",
@@ -124,6 +128,7 @@ def spec_from_args(args) -> CampaignSpec:
         (args.time_budget <= 0, "--time-budget must be positive"),
         (not 0 <= args.disturb_rate <= 10, f"--disturb-rate {args.disturb_rate}: give a mean number of disturbances per run, 0 to 10"),
         (args.action_time_limit <= 0, "--action-time-limit must be positive"),
+        (args.standing and args.tasks is not None, "--standing draws random standing orders: use it with --random, not --tasks"),
         (args.only is not None and not 0 <= args.only < args.runs, f"--only {args.only}: the campaign has runs 0..{args.runs - 1}"),
         (args.generate and bool(args.tasks), "--generate draws its own scenes: their tasks are random (--random), not a --tasks file"),
     ]
@@ -144,7 +149,7 @@ def spec_from_args(args) -> CampaignSpec:
         shuffle=args.shuffle,
         shapes=tuple(shapes),
         tasks=tuple(read_tasks(args.tasks, scene)) if args.tasks else None,
-        random=None if args.tasks else RandomTasks(args.depth, lo, hi),
+        random=None if args.tasks else RandomTasks(args.depth, lo, hi, standing=args.standing),
         time_budget=args.time_budget,
         action_time_limit=args.action_time_limit,
         relax=args.relax,

@@ -8,6 +8,11 @@ A row (one line of ``results.jsonl``)::
      "replans", "min_signed_distance": {constraint: m or rad}, "worst_tilt", "misplaced",
      "sim_seconds", "planning_seconds", "wall_seconds"}
 
+and for a standing order (``--random --standing``) also ``"standing": true``, ``"cycles_done"`` and
+``"lasso_accepted"``: it runs the prefix and :data:`~core.campaign.lasso_check.STANDING_CYCLES`
+turns of its cycle, and succeeds when Spot accepts the observed lasso
+(:func:`~core.campaign.lasso_check.observed_lasso_accepted`; reason ``lasso_rejected`` otherwise).
+
 ``reason`` is None for a success, else the task loop's failure reason (``stalled``, ``time_limit``,
 ``violated``, ... see :mod:`core.execution.executor` and :mod:`core.execution.taskloop`), the planner's status
 (``no_plan``, ``timeout``), ``misplaced`` (the plan ran to the end without a replan but an object
@@ -26,6 +31,7 @@ import time
 import traceback
 from dataclasses import replace
 
+from core.campaign.lasso_check import STANDING_CYCLES, observed_lasso_accepted
 from core.campaign.spec import CampaignSpec
 from core.execution.executor import ExecutionConfig
 from core.run import quiet_stdout, report_json, run
@@ -63,7 +69,7 @@ def run_one(spec: CampaignSpec, index: int, trace_path=None, stdout_guard=quiet_
     config = replace(ExecutionConfig(), action_time_limit=spec.action_time_limit)
     with stdout_guard():
         planning, execution = run(setup.scene, setup.formula, time_budget=spec.time_budget, config=config, relax=spec.relax,
-                                  disturbances=setup.disturbances, on_sample=on_sample)
+                                  disturbances=setup.disturbances, on_sample=on_sample, cycles=STANDING_CYCLES)
     report = report_json(setup.scene, planning, execution, 0.0)
     failure = report["failure"]
     row = {
@@ -91,12 +97,14 @@ def run_one(spec: CampaignSpec, index: int, trace_path=None, stdout_guard=quiet_
         "planning_seconds": report["planning_seconds"],
         "wall_seconds": 0.0,
     }
+    if planning.lasso is not None:
+        _judge_standing(row, setup.formula, execution)
     if execution is not None:
         if execution.trace is not None and len(execution.trace):
             row["worst_tilt"] = float(execution.trace.arrays["cone_angle"].max())
             if trace_path is not None:
                 execution.trace.save(trace_path)
-        if execution.executed and not row["replans"]:  # after a replan the task loop's own end check judges
+        if execution.executed and not row["replans"] and planning.lasso is None:  # after a replan the task loop's own end check judges
             by_hand = {e["object"] for e in execution.trace.events if e["kind"] == "disturbance"} if execution.trace is not None else set()
             row["misplaced"] = _misplaced(planning, report, by_hand)
             if row["misplaced"]:
@@ -106,6 +114,18 @@ def run_one(spec: CampaignSpec, index: int, trace_path=None, stdout_guard=quiet_
                 )
     row["wall_seconds"] = time.perf_counter() - t0
     return row
+
+
+def _judge_standing(row: dict, formula: str, execution) -> None:
+    """A standing order's row: the turns done and Spot's verdict on the observed lasso."""
+    standing = getattr(execution, "standing", None) or {}
+    row["standing"] = True
+    row["cycles_done"] = int(standing.get("cycles_done", 0))
+    row["lasso_accepted"] = bool(standing) and observed_lasso_accepted(formula, standing["word"], standing["turns"])
+    if row["reason"] is None and not row["lasso_accepted"]:
+        row["reason"] = "lasso_rejected"
+        row["message"] = (f"ran {row['cycles_done']} turns of the cycle, but Spot rejects the observed lasso of the last "
+                          "turn (the word read from where the objects rest)")
 
 
 def error_row(spec: CampaignSpec, index: int, message: str) -> dict:

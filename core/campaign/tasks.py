@@ -1,4 +1,5 @@
-"""The tasks of a campaign: formulas read from a file, or random satisfiable co-safe formulas.
+"""The tasks of a campaign: formulas read from a file, random satisfiable co-safe formulas, or
+random standing orders (``--random --standing``).
 
 Random formulas come from a small grammar in positive normal form over the scene's ``object.label``
 propositions, with negation on atoms only and the operators ``F``, ``X``, ``U``, ``&``, ``|``; such
@@ -8,6 +9,17 @@ formulas are syntactic guarantee (co-safe) formulas, so a finite plan can finish
               | F(state & X goal(d-1))                             a sequence
               | goal(d-1) & goal(d')  |  goal(d-1) | goal(d')      d' in 1..d-1
     state    := literal  |  literal & literal                      literal := atom | !atom
+
+Random standing orders (not co-safe, planned as lassos, issue 22) come from the orders people give::
+
+    order    := G F state                      recurrence: "keep bringing it back"
+              | G F state & G F state          alternation
+              | F G literal                    persistence (a nondeterministic automaton)
+              | G !(atom & atom) & order'      a safety part beside a liveness part
+              | goal(d) & G F state            a co-safe part beside a recurrence
+    order'   := G F state | goal(d)
+
+For a standing order the transfers counted are the lasso's: its prefix's and one turn of its cycle.
 
 A draw counts only if the planner (:func:`core.planning.planner.plan_task`, Spot's automaton and the product
 search) finds a plan of exactly the drawn number of transfers from the variant's initial placement:
@@ -53,6 +65,8 @@ class RandomTasks:
     depth: int = 3
     min_transfers: int = 1
     max_transfers: int = 4
+    standing: bool = False
+    """Draw standing orders (any LTL, planned as lassos) instead of co-safe tasks."""
 
 
 def read_tasks(path: str | Path, scene: Scene) -> list[str]:
@@ -106,6 +120,31 @@ class _Grammar:
         other = self.goal(int(self.rng.integers(1, depth)))
         return f"({self.goal(depth - 1)} {'&' if rule == 'and' else '|'} {other})"
 
+    def recurrence(self) -> str:
+        return f"G F({self.state()})"
+
+    def order(self, depth: int) -> str:
+        """A random standing order (see the module doc)."""
+        rule = int(self.rng.integers(5))
+        if rule == 0:
+            return self.recurrence()
+        if rule == 1:
+            return f"{self.recurrence()} & {self.recurrence()}"
+        if rule == 2:
+            return f"F G {self.literal(self.atom())}"
+        if rule == 3:
+            a, b = self.rng.choice(len(self.atoms), size=2, replace=False)
+            live = self.recurrence() if self.rng.random() < 0.5 else self.goal(max(1, depth - 1))
+            return f"G !({self.atoms[int(a)]} & {self.atoms[int(b)]}) & {live}"
+        return f"{self.goal(max(1, depth - 1))} & {self.recurrence()}"
+
+
+def plan_transfers(result) -> int | None:
+    """Transfers of a planning result: a plan's, or a lasso's prefix plus one turn of its cycle."""
+    if result.lasso is not None:
+        return len(result.lasso.lead.transfers) + len(result.lasso.turn.transfers)
+    return None if result.plan is None else len(result.plan.transfers)
+
 
 def drawn_transfers(rng: np.random.Generator, options: RandomTasks) -> int:
     """The number of transfers a random task asks for: the first number :func:`random_task` draws."""
@@ -119,14 +158,16 @@ def random_task(scene: Scene, rng: np.random.Generator, options: RandomTasks) ->
     grammar = _Grammar(scene, rng)
     room = start_room(scene)  # the room where the objects start (issue 19), as the run plans with
     for _ in range(MAX_DRAWS):
-        formula = grammar.goal(int(rng.integers(1, options.depth + 1)))
+        depth = int(rng.integers(1, options.depth + 1))
+        formula = grammar.order(depth) if options.standing else grammar.goal(depth)
         try:
             result = plan_task(scene, formula, time_budget=PLANNING_BUDGET, room=room)
         except TaskError:
             continue
-        if result.plan is not None and len(result.plan.transfers) == want:
+        if (result.lasso is not None) == options.standing and plan_transfers(result) == want:
             return formula, want
+    kind = "standing order" if options.standing else "formula"
     raise GenerationError(
-        f"no formula of depth <= {options.depth} with a {want}-transfer plan in {MAX_DRAWS} draws: "
+        f"no {kind} of depth <= {options.depth} with a {want}-transfer plan in {MAX_DRAWS} draws: "
         "raise --depth or narrow --transfers"
     )

@@ -30,6 +30,7 @@ from typing import Sequence
 
 from core.execution.executor import ExecutionConfig, ExecutionResult, StepReport
 from core.execution.taskloop import Disturbance, LoopConfig, TaskLoop
+from core.planning.omega import orders_naming
 from core.planning.planner import PlanResult
 
 
@@ -223,6 +224,15 @@ class StandingLoop(TaskLoop):
         """What the automaton allowed from ``states``: the labels of edges that keep the order alive."""
         live = sorted({e.label for s in states for e in self.automaton.out_edges(s) if e.dst in self.automaton.live})
         return "the order required: " + (" or ".join(f"({x})" for x in live) if live else "nothing possible")
+
+    def _purpose(self, result: PlanResult) -> str:
+        """Which of the standing order's orders (:func:`core.planning.omega.orders_naming`) the new
+        lasso's first transfers serve: ", to keep G F book.pers"."""
+        lasso = result.lasso
+        transfers = list(lasso.lead.transfers) or list(lasso.turn.transfers)
+        labels = {loc.name: loc.label for loc in self.scene.locations}
+        served = orders_naming(self.formula, [f"{t.object}.{labels.get(t.dst, t.dst)}" for t in transfers])
+        return f", to keep {' and '.join(served)}" if served else ""
 
     def _replans_counted(self) -> int:
         return len(self.replans) - self._replans_at_turn

@@ -534,6 +534,7 @@ class TaskLoop(Executor):
             "seconds": seconds,
         })
         msg = f"{cause} — replanned: {len(plan.transfers)} transfer{'s' if len(plan.transfers) != 1 else ''}, {seconds * 1000:.0f} ms"
+        msg += self._purpose(result)
         self.messages.append(msg)
         if self.trace is not None:
             self.trace.events.append({"time": self.world.time, "kind": "replan", "cause": cause, "transfers": len(plan.transfers),
@@ -546,6 +547,9 @@ class TaskLoop(Executor):
         if not plan.actions:
             self._follow_plan()
         return StepReport("running", msg, None)
+
+    def _purpose(self, result: PlanResult) -> str:  # what a replan serves, said after it ("": the task)
+        return ""
 
     # ---- what the automaton makes of an observed change (a standing order's loop overrides these) ----
     def _read_observed(self, letter: frozenset[str], cause: str) -> StepReport | None:

@@ -20,6 +20,7 @@ False
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from typing import Iterable
@@ -178,3 +179,29 @@ class BuchiAutomaton:
             "accepting": sorted(self.accepting),
             "deterministic": self.deterministic,
         }
+
+
+def readable(f: spot.formula) -> str:
+    """Spot's text of ``f`` with a space after each prefix operator (``G F book.pers``, not
+    ``GFbook.pers``), as a person would type it."""
+    text, before = str(f), None
+    while text != before:
+        before, text = text, re.sub(r"(?<![\w.])([GFX])(?=[GFX!(\w])", r"\1 ", text)
+    return text
+
+
+def orders(formula: str | spot.formula) -> tuple[str, ...]:
+    """The orders a standing order gives: its top-level conjuncts (``G F book.pers & G !(meat.pers &
+    salad.pers)`` gives two), each :func:`readable`."""
+    f = formula if isinstance(formula, spot.formula) else spot.formula(formula)
+    parts = list(f) if f.kind() == spot.op_And else [f]
+    return tuple(readable(p) for p in parts)
+
+
+def orders_naming(formula: str | spot.formula, propositions: Iterable[str]) -> tuple[str, ...]:
+    """The orders of ``formula`` (:func:`orders`) that name any of ``propositions``: which order a
+    transfer to ``book.pers`` serves (``G F book.pers``)."""
+    f = formula if isinstance(formula, spot.formula) else spot.formula(formula)
+    parts = list(f) if f.kind() == spot.op_And else [f]
+    want = set(propositions)
+    return tuple(readable(p) for p in parts if want & {str(a) for a in spot.atomic_prop_collect(p)})
