@@ -9,7 +9,10 @@
 
 * With ``--replay TRACE`` (and ``--ghost TRACE``), in the same session after the live run: the time
   from clicking Open run to the replay's first frame in the page, and the same two rates while the
-  replay plays at 1× and while a person scrubs (the slider dragged back and forth).
+  replay plays at 1× and while a person scrubs (the slider dragged back and forth in the page).
+  With ``--campaign DIR --run N`` also the time from clicking run N (one with a trace) in the campaign
+  table to its first frame. ``--screenshots DIR`` then saves ``studio-replay.png`` only: the trace at
+  its failure with the ghost.
 
 ``--screenshots DIR`` also saves the README pictures: the scene mid-run (relaxed hold, trunk
 visible), the live plots, the automaton panel, task 4's automaton enlarged to the page, and the
@@ -45,9 +48,11 @@ PLAN_LATENCY_JS = """(prev) => new Promise((resolve, reject) => {
 })"""
 
 RAF_JS = """(ms) => new Promise(resolve => {
-  let n = 0; const t0 = performance.now();
-  function f() { n++; if (performance.now() - t0 < ms) requestAnimationFrame(f); else resolve(n * 1000 / (performance.now() - t0)); }
+  // animation frames per second over ms; resolves on time even if the page draws no frame at all
+  let n = 0, on = true; const t0 = performance.now();
+  function f() { if (!on) return; n++; requestAnimationFrame(f); }
   requestAnimationFrame(f);
+  setTimeout(() => { on = false; resolve(n * 1000 / (performance.now() - t0)); }, ms);
 })"""
 
 
@@ -59,8 +64,11 @@ def plan_id(page) -> int:
     return int(el.get_attribute("data-plan-id")) if el.count() else -1
 
 
-OPEN_RUN_JS = """() => new Promise((resolve, reject) => {
-  const btn = [...document.querySelectorAll('button')].find(b => b.textContent.trim() === 'Open run');
+FIRST_FRAME_JS = """(row) => new Promise((resolve, reject) => {
+  // row null: press Open run (the Run file box); row N: click run N of the campaign table
+  const target = row === null ? [...document.querySelectorAll('button')].find(b => b.textContent.trim() === 'Open run')
+                              : document.querySelector(`[data-studio=campaign] tr[data-run="${row}"]`);
+  if (!target) { reject(new Error(row === null ? 'no Open run button' : `no campaign row ${row}`)); return; }
   const done = () => document.querySelector('[data-studio=replay-status][data-kind=replay][data-time]');
   const before = document.querySelector('[data-studio=replay-status]');
   if (before) before.dataset.kind = 'stale';
@@ -68,12 +76,34 @@ OPEN_RUN_JS = """() => new Promise((resolve, reject) => {
   const obs = new MutationObserver(() => { if (done()) { obs.disconnect(); resolve(performance.now() - t0); } });
   obs.observe(document.body, {childList: true, subtree: true, attributes: true});
   setTimeout(() => { obs.disconnect(); reject(new Error('no replay frame within 30 s')); }, 30000);
-  btn.click();
+  target.click();
 })"""
+"""Milliseconds from a click that opens a run to the page showing the replay's first frame (its status
+with the time shown)."""
 
-RAF_START_JS = """() => { window.__raf = {n: 0, t0: performance.now(), on: true};
-  const f = () => { if (!window.__raf.on) return; window.__raf.n++; requestAnimationFrame(f); }; requestAnimationFrame(f); }"""
-RAF_STOP_JS = "() => { window.__raf.on = false; return window.__raf.n * 1000 / (performance.now() - window.__raf.t0); }"
+SCRUB_JS = """(ms) => new Promise((resolve, reject) => {
+  // a person dragging the timeline slider back and forth for ms (mouse events every 25 ms, sweeps of
+  // 40 steps), counting animation frames meanwhile; the events go to the slider as a real drag's would
+  const shown = [...document.querySelectorAll('.mantine-Slider-root')].filter(r => r.offsetParent !== null);
+  const root = shown.find(r => r.closest('.mantine-Flex-root')?.textContent.includes('Time [s]')) || shown[0];
+  if (!root) { reject(new Error('no timeline slider in the visible tab')); return; }
+  const box = root.getBoundingClientRect(), y = box.y + box.height / 2;
+  const at = (frac) => ({clientX: box.x + 4 + frac * (box.width - 8), clientY: y, bubbles: true, button: 0, buttons: 1, view: window});
+  let n = 0, k = 0, on = true; const t0 = performance.now(), times = new Set();
+  const f = () => { if (!on) return; n++; requestAnimationFrame(f); }; requestAnimationFrame(f);
+  (root.querySelector('.mantine-Slider-trackContainer') || root).dispatchEvent(new MouseEvent('mousedown', at(0)));
+  const move = () => {
+    if (performance.now() - t0 >= ms) {
+      on = false; document.dispatchEvent(new MouseEvent('mouseup', at(0)));
+      resolve({fps: n * 1000 / (performance.now() - t0), moves: k, shown: times.size}); return;
+    }
+    const i = k % 40, frac = Math.floor(k / 40) % 2 === 0 ? i / 39 : 1 - i / 39;
+    document.dispatchEvent(new MouseEvent('mousemove', at(frac))); k++;
+    times.add(document.querySelector('[data-studio=replay-status]')?.dataset.time);
+    setTimeout(move, 25);
+  };
+  setTimeout(move, 25);
+})"""
 
 
 def labelled_input(page, label: str):
@@ -81,43 +111,58 @@ def labelled_input(page, label: str):
             .locator("input:visible").last)
 
 
-def measure_replay(page, ws_frames: list, trace: str, ghost: str | None, out: dict) -> None:
-    """Open ``trace`` in the Replay tab; the time to its first frame, then the rates playing and scrubbing."""
+PRESS_JS = """(label) => { const b = [...document.querySelectorAll('button')].find(b => b.textContent.trim() === label
+  && b.offsetParent !== null); if (!b) throw new Error('no button ' + label); b.click(); }"""
+
+
+def press(page, label: str) -> None:
+    """Click a visible button from inside the page (no wait for the page to settle: it keeps redrawing)."""
+    page.evaluate(PRESS_JS, label)
+
+
+def step(text: str) -> None:
+    print(f"{time.strftime('%H:%M:%S')} measure: {text}", file=sys.stderr, flush=True)
+
+
+def measure_replay(page, ws_frames: list, trace: str, ghost: str | None, out: dict, campaign_run: int | None = None) -> None:
+    """Open ``trace`` in the Replay tab; the time to its first frame, then the rates playing and scrubbing.
+    With ``campaign_run``, first the time from clicking that run (it has a trace) in the campaign table."""
     page.get_by_role("tab", name="Replay").click()
+    if campaign_run is not None:
+        page.locator(f"[data-studio=campaign] tr[data-run='{campaign_run}']").wait_for(timeout=30_000)
+        times = [page.evaluate(FIRST_FRAME_JS, campaign_run) for _ in range(3)]
+        out["replay_click_run_to_first_frame_ms"] = {"run": campaign_run, "median": round(statistics.median(times), 1),
+                                                     "max": round(max(times), 1)}
+    step("campaign row timed" if campaign_run is not None else "replay tab")
     labelled_input(page, "Run file").fill(trace)
-    times = []
-    for _ in range(3):
-        times.append(page.evaluate(OPEN_RUN_JS))
+    times = [page.evaluate(FIRST_FRAME_JS, None) for _ in range(3)]
     out["replay_open_to_first_frame_ms"] = {"median": round(statistics.median(times), 1), "max": round(max(times), 1)}
     out["replay_trace_seconds"] = float(page.locator("[data-studio=replay-status]").inner_text().split(" of ")[1].split(" s")[0])
+    step("Open run timed")
     if ghost:
         labelled_input(page, "Ghost file").fill(ghost)
         page.get_by_role("button", name="Overlay ghost").click()
         page.locator("[data-studio=replay-status]", has_text="ghost:").wait_for(timeout=20_000)
-    page.get_by_role("button", name="Play", exact=True).click()
+    step("playing")
+    press(page, "Play")
     time.sleep(1.0)
     n0, t0 = len(ws_frames), time.perf_counter()
     out["replay_play_render_fps"] = round(page.evaluate(RAF_JS, 4000), 1)
     out["replay_play_update_frames_per_s"] = round((len(ws_frames) - n0) / (time.perf_counter() - t0), 1)
-    page.get_by_role("button", name="Pause replay").click()
-    track = page.locator(".mantine-Slider-root:visible").first
-    box = track.bounding_box()
-    y = box["y"] + box["height"] / 2
-    page.mouse.move(box["x"] + 4, y)
-    page.mouse.down()
-    page.evaluate(RAF_START_JS)
+    step("play measured")
+    press(page, "Pause replay")
+    page.locator("[data-studio=replay-status]:not(:has-text('playing'))").wait_for(timeout=30_000)
     n0, t0 = len(ws_frames), time.perf_counter()
-    for k in range(160):  # four sweeps over the slider, ~25 ms a step
-        frac = (k % 40) / 39 if (k // 40) % 2 == 0 else 1 - (k % 40) / 39
-        page.mouse.move(box["x"] + 4 + frac * (box["width"] - 8), y)
-        time.sleep(0.025)
-    out["replay_scrub_render_fps"] = round(page.evaluate(RAF_STOP_JS), 1)
+    got = page.evaluate(SCRUB_JS, 5000)
+    out["replay_scrub_render_fps"] = round(got["fps"], 1)
+    out["replay_scrub_moves"] = got["moves"]
+    out["replay_scrub_times_shown"] = got["shown"]  # distinct times the page showed during the drag (the drag scrubs)
     out["replay_scrub_update_frames_per_s"] = round((len(ws_frames) - n0) / (time.perf_counter() - t0), 1)
-    page.mouse.up()
+    step("scrub measured")
 
 
 def measure(url: str, repeats: int, shots: Path | None, width: int, height: int, primitives=(),
-            replay: str | None = None, ghost: str | None = None) -> dict:
+            replay: str | None = None, ghost: str | None = None, campaign_run: int | None = None) -> dict:
     from playwright.sync_api import sync_playwright
 
     out: dict = {"viewport": [width, height], "plan_latency_ms": {}, "renderer": "SwiftShader (software WebGL)"}
@@ -152,7 +197,7 @@ def measure(url: str, repeats: int, shots: Path | None, width: int, height: int,
         out["run_render_fps"] = round(page.evaluate(RAF_JS, 4000), 1)
         out["run_update_frames_per_s"] = round((len(ws_frames) - n0) / (time.perf_counter() - t0), 1)
         if replay is not None:
-            measure_replay(page, ws_frames, replay, ghost, out)
+            measure_replay(page, ws_frames, replay, ghost, out, campaign_run)
             if shots is not None:
                 shots.mkdir(parents=True, exist_ok=True)
                 replay_screenshot(page, shots)
@@ -232,26 +277,35 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--replay", default=None, help="also measure a replay of this trace (after the live run, same session); "
                     "with --screenshots: studio-replay.png only")
     ap.add_argument("--ghost", default=None, help="overlay this second trace on the measured replay")
+    ap.add_argument("--campaign", default=None, help="serve this campaign directory (with --replay and --run)")
+    ap.add_argument("--run", type=int, default=None, help="with --campaign: also time clicking this run (it has a trace) to its first frame")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     w, h = (int(v) for v in args.size.lower().split("x"))
-    served = [a for path, flag in ((args.replay, "--replay"), (args.ghost, "--ghost")) if path for a in (flag, path)]
+    if (args.run is not None or args.campaign) and not (args.campaign and args.replay and args.run is not None):
+        ap.error("--campaign and --run go together, with --replay")
+    served = [a for path, flag in ((args.replay, "--replay"), (args.ghost, "--ghost"), (args.campaign, "--campaign")) if path
+              for a in (flag, path)]
     replay = str(Path(args.replay).resolve()) if args.replay else None
     ghost = str(Path(args.ghost).resolve()) if args.ghost else None
     with studio_process("--speed", args.speed, "--regions", args.regions, *served) as (url, _proc):
         out = measure(url, args.repeats, args.screenshots, w, h,
-                      PRIMITIVE_LABELS if args.primitives else (), replay, ghost)
+                      PRIMITIVE_LABELS if args.primitives else (), replay, ghost, args.run)
     if args.json:
         print(json.dumps(out))
     else:
         print(f"viewport {w}x{h}, {out['renderer']}")
         print(f"render rate idle {out['idle_render_fps']} fps, during a run {out['run_render_fps']} fps; "
               f"scene updates received during a run {out['run_update_frames_per_s']} per s")
+        if "replay_click_run_to_first_frame_ms" in out:
+            v = out["replay_click_run_to_first_frame_ms"]
+            print(f"campaign run {v['run']} clicked -> first frame {v['median']} ms median, {v['max']} ms max")
         if "replay_open_to_first_frame_ms" in out:
             print(f"replay of a {out['replay_trace_seconds']:g} s trace: Open run -> first frame "
                   f"{out['replay_open_to_first_frame_ms']['median']} ms median; render rate playing {out['replay_play_render_fps']} fps, "
                   f"scrubbing {out['replay_scrub_render_fps']} fps; scene updates received playing "
-                  f"{out['replay_play_update_frames_per_s']} per s, scrubbing {out['replay_scrub_update_frames_per_s']} per s")
+                  f"{out['replay_play_update_frames_per_s']} per s, scrubbing {out['replay_scrub_update_frames_per_s']} per s "
+                  f"({out['replay_scrub_moves']} drag moves, {out['replay_scrub_times_shown']} times shown)")
         for task, v in out["plan_latency_ms"].items():
             print(f"{task}: Plan pressed -> plan shown {v['median']} ms median, {v['max']} ms max")
     return 0

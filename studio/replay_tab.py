@@ -51,6 +51,8 @@ class ReplayTab:
         self._slider_value = float("nan")
         """The time the slider was last set to (by the stream loop or a person)."""
         self._plot_sent = 0.0
+        self._drawn: tuple = ()
+        """What the plots and the status last showed (time, trace, ghost, action, playing)."""
         self._marks: dict[str, float] = {}
         self.opened_at: float | None = None
         """perf_counter() of the last open (the time to the first frame is measured from it)."""
@@ -126,7 +128,7 @@ class ReplayTab:
         s.stage.clear_trail()
         s.plots.clear()
         s.plots.caption.content = ""  # the replay's plots have their own caption
-        self._shown = ()
+        self._shown = self._drawn = ()
         self._rebuild_timeline()
         self.ui.close.visible = True
         self.ui.play.disabled = self.ui.pause.disabled = False
@@ -220,7 +222,7 @@ class ReplayTab:
             s = self.studio
             self.ghost_view = RobotView(s.server.scene, s.robot, root="/ghost", colour=GHOST_COLOUR, opacity=GHOST_OPACITY)
         self.ui.ghost_clear.visible = True
-        self._shown = ()
+        self._shown = self._drawn = ()
         self._rebuild_timeline()
 
     def clear_ghost(self) -> None:
@@ -230,7 +232,7 @@ class ReplayTab:
             self.ghost_view.remove()
             self.ghost_view = None
         self.ui.ghost_clear.visible = False
-        self._shown = ()
+        self._shown = self._drawn = ()
 
     # ---- one frame ----------------------------------------------------------------------------------
     def snapshot(self):
@@ -258,8 +260,10 @@ class ReplayTab:
             failed = tl.failure.get("action_index") if tl.failure else None
             self.ui.actions.content = rf.action_list(tl.actions, snap.action_index, tl.marks, failed)
             self._draw_automaton(tl, snap.dfa_state)
-        if now - self._plot_sent >= 1.0 / PLOT_HZ or not r.playing:
-            self._plot_sent = now
+        drawn = (r.time, id(r), id(r.ghost), snap.action_index, r.playing)
+        if drawn != self._drawn and (now - self._plot_sent >= 1.0 / PLOT_HZ or not r.playing):
+            # plots and status only when what they show changed: a paused replay sends nothing per frame
+            self._plot_sent, self._drawn = now, drawn
             tl = r.timeline
             title = f"Action {snap.action_index + 1}: {rf.action_text(tl.actions[snap.action_index])}" if snap.action_index is not None else "Replay"
             self.plots.show(tl, r.ghost.timeline if r.ghost else None, r.time, snap.action_index, title)

@@ -19,7 +19,7 @@ from core.robots import Jaco
 from studio.app import Studio
 from studio.browser import free_port
 from studio.robot_view import pose_of
-from studio.run_state import Phase
+from studio.run_state import Phase, Refused
 from studio.served import ServedFolders
 from tests.test_studio_app import plan, wait_for
 
@@ -28,9 +28,11 @@ FORMULA = "F meat.heat"
 
 @pytest.fixture(scope="module")
 def traces(tmp_path_factory):
-    """A run that succeeds (--relax all), the same task at --relax place, and one that runs out of time."""
+    """A run that succeeds (--relax all), the same task at --relax place, one that runs out of time, and one
+    where a person moves the meat at 1 s (a disturbance, then a replan)."""
     d = tmp_path_factory.mktemp("replay")
-    for name, extra in (("ok", []), ("place", ["--relax", "place"]), ("fail", ["--action-time-limit", "1.0"])):
+    for name, extra in (("ok", []), ("place", ["--relax", "place"]), ("fail", ["--action-time-limit", "1.0"]),
+                        ("moved", ["--disturb", "1.0:meat:cool"])):
         with contextlib.redirect_stdout(io.StringIO()):
             run_cli.main(["--json", "--trace", str(d / f"{name}.jsonl"), *extra, FORMULA])
     return d
@@ -159,6 +161,81 @@ def test_a_ghost_trace_moves_a_second_translucent_arm_on_the_same_clock(studio, 
     assert studio.replay_tab.ghost_view is None
 
 
+def test_a_persons_move_and_the_replan_are_marked_on_the_timeline_and_jumped_to(studio, traces):
+    studio.replay_tab.open_text("moved.jsonl")
+    studio.tick()
+    header = recorded(traces / "moved.jsonl")[3]
+    events = {k: next(e for e in header["events"] if e["kind"] == k) for k in ("disturbance", "replan")}
+    ui = studio.replay_tab.ui
+    marks = {m.label: m.value for m in ui.slider._impl.props._marks}  # what the page is sent under the slider
+    for kind, icon in (("disturbance", "✋"), ("replan", "↻")):
+        assert marks[icon] == pytest.approx(events[kind]["time"], abs=1e-3)
+        assert f'data-action="{events[kind]["action_index"]}"' in ui.actions.content
+    assert "✋" in ui.actions.content and "↻" in ui.actions.content
+    r = studio.replay_tab.replay
+    assert r.time == pytest.approx(r.timeline.start)  # a run that did not fail opens at its start
+    for kind, icon in (("disturbance", "✋"), ("replan", "↻")):
+        label = next(o for o in ui.jump.options if f" {icon} " in o)
+        ui.jump.value = label  # what choosing it in the page sends
+        studio.tick()
+        assert r.time == pytest.approx(events[kind]["time"]) and not r.playing
+    with pytest.raises(Refused):
+        studio.replay_tab.jump("no such mark")
+    ui.speed.value = "8×"  # the speed dropdown
+    assert r.speed == 8.0
+    with pytest.raises(Refused, match="replay speed"):
+        studio.replay_tab.set_speed("3×")
+
+
+def test_play_runs_the_clock_at_the_chosen_speed_and_stops_at_the_end(traces):
+    from core.execution.timeline import Timeline
+    from core.execution.trace_reader import read_trace
+    from studio.replay import Replay
+
+    r = Replay(Timeline(read_trace(traces / "ok.jsonl")), "ok")
+    t0 = r.time
+    r.set_speed(4.0)
+    r.play()
+    r.tick(now=10.0)  # the first tick starts the wall clock
+    r.tick(now=10.25)
+    assert r.time == pytest.approx(t0 + 1.0)
+    r.pause()
+    r.tick(now=11.0)
+    assert r.time == pytest.approx(t0 + 1.0)
+    r.play()
+    r.tick(now=20.0)
+    r.tick(now=20.0 + r.end)  # far past the end: the clock stops there
+    assert r.time == pytest.approx(r.end) and not r.playing
+    r.play()  # Play at the end starts again
+    assert r.time == pytest.approx(r.start)
+    with pytest.raises(ValueError, match="replay speed must be one of"):
+        r.set_speed(3.0)
+
+
+def test_the_live_run_can_be_scrubbed_while_paused_and_not_while_moving(studio):
+    plan(studio, FORMULA)
+    studio.commands["run"]()
+    wait_for(lambda: studio.live.runner.trace is not None and len(studio.live.runner.trace) > 200, timeout=120,
+             what="the run to record 1 s", studio=studio)
+    with pytest.raises(Refused, match="Pause"):
+        studio.replay_tab.open_current()
+    studio.commands["pause"]()
+    wait_for(lambda: studio.machine.phase is Phase.PAUSED, timeout=60, what="the pause", studio=studio)
+    studio.replay_tab.open_current()
+    r = studio.replay_tab.replay
+    assert r is not None and r.live and r.timeline.duration > 0.5
+    trace = studio.live.runner.trace
+    times = trace.arrays["time"]
+    i = len(times) // 3
+    t = (times[i] + times[i + 1]) / 2  # between two samples: the one shown is sample i
+    studio.replay_tab.ui.slider.value = t
+    studio.tick()
+    np.testing.assert_allclose(r.snapshot().q, trace.arrays["q"][i])
+    # Run resumes the live run and gives the stage back
+    studio.commands["run"]()
+    assert studio.replay_tab.replay is None and studio.machine.phase is Phase.RUNNING
+
+
 def test_the_live_run_can_be_scrubbed_once_it_has_ended(studio):
     plan(studio, FORMULA)
     studio.commands["run"]()
@@ -168,10 +245,11 @@ def test_the_live_run_can_be_scrubbed_once_it_has_ended(studio):
     r = studio.replay_tab.replay
     assert r is not None and r.live and r.timeline.duration > 1.0
     trace = studio.live.runner.trace
-    t = r.timeline.duration / 2
+    times = trace.arrays["time"]
+    i = len(times) // 2
+    t = (times[i] + times[i + 1]) / 2  # between two samples: the one shown is sample i
     studio.replay_tab.ui.slider.value = t
     studio.tick()
-    i = int(np.flatnonzero(trace.arrays["time"] <= t + 1e-9)[-1])
     np.testing.assert_allclose(studio.replay_tab.replay.snapshot().q, trace.arrays["q"][i])
     # Run again (after Reset) gives the stage back to the live view
     studio.commands["reset"]()
