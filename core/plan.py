@@ -17,7 +17,10 @@ from core.cli import (
     EXIT_OK,
     EXIT_TIMEOUT,
     Parser,
+    RobotChoiceError,
+    add_robot_argument,
     report_task_error,
+    with_robot,
 )
 from core.planning import load_scene
 from core.planning.ltl import TaskError
@@ -41,6 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-budget", type=float, default=10.0, metavar="SECONDS", help="search time budget (default: 10)")
     p.add_argument("--bound", type=float, default=1.0, metavar="W",
                    help="weighted A*: a plan that costs at most W x the optimum, its proven gap reported (default: 1, optimal)")
+    add_robot_argument(p)
     p.add_argument("--verbose", "-v", action="store_true", help="also list the automaton and the product path")
     return p
 
@@ -92,12 +96,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: --bound must be a number >= 1 (the plan costs at most W x the optimum), not {args.bound:g}", file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
-        scene = load_scene(args.scene)
+        scene = with_robot(load_scene(args.scene), args.robot)
         result = plan_task(scene, args.formula, prune=args.prune, time_budget=args.time_budget, bound=args.bound)
     except TaskError as e:
         return report_task_error(e, args.formula)
     except SceneError as e:
         print(f"error: invalid scene: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except RobotChoiceError as e:
+        print(f"error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     if args.json:
         print(json.dumps(result.to_json(), indent=2))

@@ -48,7 +48,10 @@ from core.cli import (
     EXIT_OK,
     EXIT_TIMEOUT,
     Parser,
+    RobotChoiceError,
+    add_robot_argument,
     report_task_error,
+    with_robot,
 )
 from core.control.actions import RELAX_LEVELS
 from core.control.controller import MotionController
@@ -75,6 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("formula", metavar="FORMULA", help="LTL in Spot's syntax over object.label propositions")
     p.add_argument("--scene", default="assistive", help="a scene name in scenes/ or a path to a .toml (default: assistive)")
+    add_robot_argument(p)
     p.add_argument("--regions", choices=REGION_SHAPES, default=None, help="region shape (default: the scene file's)")
     p.add_argument("--relax", choices=RELAX_LEVELS, default=ControllerParams.relax,
                    help="place: relax only the hold into the target region (the thesis); all: every step that can be "
@@ -237,6 +241,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: scene {scene.name!r} has no geometry ([robot], [table], location centres): it can be planned "
                   "(python -m core.plan) but not executed", file=sys.stderr)
             return EXIT_BAD_INPUT
+        scene = with_robot(scene, args.robot)
         config = replace(ExecutionConfig(), action_time_limit=args.action_time_limit)
         disturbances = [Disturbance.parse(d, scene) for d in args.disturb]
         with quiet_stdout():
@@ -247,11 +252,12 @@ def main(argv: list[str] | None = None) -> int:
     except SceneError as e:
         print(f"error: invalid scene: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except DisturbanceError as e:
+    except (DisturbanceError, RobotChoiceError) as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     report = report_json(scene, planning, execution, time.perf_counter() - t0)
     report["relax"] = args.relax
+    report["robot"] = scene.robot.model
     if execution is not None and args.trace is not None:
         try:
             execution.trace.save(args.trace)

@@ -1,6 +1,6 @@
 """``python -m studio`` / ``taskrelax-studio``: plan and watch tasks in the browser.
 
-    python -m studio [--scene assistive] [--regions square|circle] [--host 127.0.0.1] [--port 8080] [--speed 1]
+    python -m studio [--scene assistive] [--regions square|circle] [--robot NAME] [--host 127.0.0.1] [--port 8080] [--speed 1]
     python -m studio --replay run.jsonl [--ghost other.jsonl]     # replay a trace on a timeline
     python -m studio --campaign DIR                               # browse a campaign's runs
 
@@ -18,6 +18,7 @@ import threading
 import time
 from pathlib import Path
 
+from core.cli import add_robot_argument
 from core.control.solver_output import without_solver_chatter
 from studio.panels import SPEEDS
 
@@ -30,6 +31,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m studio", description="taskrelax studio: plan and watch LTL pick-and-place tasks")
     p.add_argument("--scene", default="assistive", help="scene name in scenes/ or a path to a .toml file (default: assistive)")
     p.add_argument("--regions", choices=("square", "circle"), default=None, help="region shape (default: the scene file's)")
+    add_robot_argument(p)
     p.add_argument("--host", default="127.0.0.1", help="interface to bind (default: 127.0.0.1, this machine only)")
     p.add_argument("--port", type=int, default=8080, help="HTTP/websocket port (default: 8080)")
     p.add_argument("--speed", type=float, default=1.0, help=f"initial simulation speed, one of {', '.join(f'{s:g}' for s in SPEEDS)}")
@@ -60,12 +62,13 @@ def main(argv: list[str] | None = None) -> int:
         stop.set()
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s: %(message)s")
+    from core.cli import RobotChoiceError, with_robot
     from core.planning import load_scene
     from core.scene import SceneError
 
     try:
-        scene = load_scene(args.scene, regions=args.regions)
-    except SceneError as e:
+        scene = with_robot(load_scene(args.scene, regions=args.regions), args.robot)
+    except (SceneError, RobotChoiceError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     if args.host not in LOOPBACK:

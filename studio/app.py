@@ -23,7 +23,8 @@ import numpy as np
 import viser
 
 from core.planning.ltl import Automaton
-from core.robots import Jaco
+from core.robots import Arm
+from core.robots.fit import fit_scene
 from core.scene import Scene
 from studio import fragments
 from studio.campaign_tab import CampaignTab
@@ -71,10 +72,11 @@ class Studio:
                  runner_factory: Callable = make_runner, served: ServedFolders | None = None):
         if not scene.has_geometry:
             raise ValueError(f"scene {scene.name!r} has no geometry ([robot], [table], location centres): the studio needs them")
+        scene = fit_scene(scene)  # an arm the scene gives no home gets the one IK finds (issue 21)
         self.server = server
         self.scene = scene
         self.runner_factory = runner_factory
-        self.robot = Jaco.from_scene(scene)
+        self.robot = Arm.from_scene(scene)
         self.machine = RunStateMachine()
         self.task_tab, self.run_tab, self.dragging = TaskTab(self), RunTab(self), Dragging(self)
         """The callbacks of the Task and Run tabs and of drag mode, beside their panels; the state they change is here."""
@@ -222,12 +224,17 @@ class Studio:
         self._last_trace = None
         self.machine.fire(Event.SCENE)
         self.plan, self.outcome, self.automata, self._svg = None, None, {}, None
+        scene = fit_scene(scene)
         robot_changed = meaning_of_robot(scene) != meaning_of_robot(self.scene)
+        model_changed = scene.robot.model != self.scene.robot.model
         self.scene = scene
         self.ui.person["object"].options = scene.object_names or ("-",)
         self.ui.person["to"].options = scene.location_names or ("-",)
         if robot_changed:
-            self.robot = Jaco.from_scene(scene)
+            self.robot = Arm.from_scene(scene)
+            if model_changed:  # another arm: its own meshes
+                self.robot_view.remove()
+                self.robot_view = self.stage.robot_view = RobotView(self.server.scene, self.robot)
             self.robot_view.robot = self.robot
             self.stage._last_q = None
         api = self.server.scene
@@ -293,7 +300,7 @@ class Studio:
 
     # ---- the stream loop ----------------------------------------------------------------------------
     def static_snapshot(self) -> Snapshot:
-        q = self.robot.home if self.robot.home is not None else np.zeros(6)
+        q = self.robot.home if self.robot.home is not None else np.zeros(self.robot.dof)
         return Snapshot(
             time=0.0,
             q=q,

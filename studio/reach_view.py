@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import viser
 
-from core.robots import Jaco
+from core.robots import Arm
 from core.scene import Scene
 from studio.reach import Reach, reach_of
 from studio.scene_view import add_reach_mark
@@ -18,7 +18,7 @@ class ReachView:
         self.verdicts: dict[str, Reach] = {}
         self.marks: dict[str, viser.SceneNodeHandle] = {}
 
-    def update(self, scene: Scene, robot: Jaco, centres: dict[str, np.ndarray], only: str | None = None) -> None:
+    def update(self, scene: Scene, robot: Arm, centres: dict[str, np.ndarray], only: str | None = None) -> None:
         """Decide again for ``only`` (a location just moved) or for every location."""
         names = [only] if only is not None else list(centres)
         for name in names:

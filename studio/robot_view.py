@@ -1,8 +1,10 @@
-"""The Jaco drawn from its URDF meshes, placed by ``core.robots.Jaco.link_placements(q)``.
+"""The scene's arm drawn from its URDF meshes, placed by ``core.robots.Arm.link_placements(q)``.
 
 A small loader instead of ``viser.extras.ViserUrdf`` (which needs yourdfpy): the URDF's ``<visual>``
-elements name a COLLADA mesh per link; ``core.sim.meshes`` has converted them once to ``.obj`` in a
-cache, which trimesh reads quickly. Each link is one scene frame whose pose the stream loop sets.
+elements name a mesh per link inside example-robot-data; a COLLADA one (the Jaco's, the Panda's)
+``core.sim.meshes`` has converted once to ``.obj`` in a cache, which trimesh reads quickly, others are
+read where they are. Each link is one scene frame whose pose the stream loop sets. Any described arm
+(issue 21): the URDF is its description's.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import trimesh
 import viser
 import viser.transforms as vtf
 
-from core.robots import Jaco
+from core.robots import Arm
 from core.sim.meshes import converted_meshes
 
 ROBOT_COLOUR = (60, 64, 72)
@@ -26,11 +28,13 @@ RING_COLOUR = (170, 170, 178)
 
 @dataclass(frozen=True)
 class LinkVisual:
-    """One ``<visual>`` of a link: the mesh file stem and its placement in the link frame."""
+    """One ``<visual>`` of a link: the mesh file stem, its placement in the link frame and the file
+    to read (``.obj``: a COLLADA mesh converted in the cache)."""
 
     link: str
     mesh: str
     origin: np.ndarray
+    file: str = ""
 
 
 def _origin(el: ET.Element | None) -> np.ndarray:
@@ -44,8 +48,24 @@ def _origin(el: ET.Element | None) -> np.ndarray:
     return T
 
 
+PACKAGE = "package://example-robot-data/robots/"
+
+
+def mesh_file(urdf: Path, filename: str) -> str:
+    """The file to read for a URDF mesh ``filename`` (``package://example-robot-data/robots/...`` or
+    relative to the URDF): a ``.dae`` as its converted ``.obj``."""
+    if filename.startswith(PACKAGE):  # example-robot-data's robots/ folder: the URDF's ancestor that holds it
+        relative = filename[len(PACKAGE):]
+        path = next((p / relative for p in urdf.parents if (p / relative).is_file()), urdf.parent / relative)
+    else:
+        path = urdf.parent / filename
+    if path.suffix.lower() == ".dae":
+        path = converted_meshes(path.parent) / f"{path.stem}.obj"
+    return str(path)
+
+
 def urdf_visuals(urdf: Path) -> tuple[LinkVisual, ...]:
-    """Every mesh visual of the URDF (primitives are skipped: the Jaco has none)."""
+    """Every mesh visual of the URDF (primitives are skipped: the described arms have none)."""
     root = ET.parse(urdf).getroot()
     out = []
     for link in root.iter("link"):
@@ -53,8 +73,8 @@ def urdf_visuals(urdf: Path) -> tuple[LinkVisual, ...]:
             mesh = vis.find("geometry/mesh")
             if mesh is None:
                 continue
-            stem = Path(mesh.get("filename", "")).stem
-            out.append(LinkVisual(link.get("name"), stem, _origin(vis.find("origin"))))
+            name = mesh.get("filename", "")
+            out.append(LinkVisual(link.get("name"), Path(name).stem, _origin(vis.find("origin")), mesh_file(urdf, name)))
     return tuple(out)
 
 
@@ -82,8 +102,10 @@ def decimate(vertices: np.ndarray, faces: np.ndarray, cell: float) -> tuple[np.n
 
 @cache
 def load_mesh(stem: str, cell: float = MESH_CELL) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices and faces of the converted mesh ``stem``, clustered to ``cell`` (cached per process)."""
-    mesh = trimesh.load(converted_meshes() / f"{stem}.obj", force="mesh")
+    """Vertices and faces of the mesh ``stem`` (a file path, or the stem of a converted Jaco mesh),
+    clustered to ``cell`` (cached per process)."""
+    path = Path(stem) if Path(stem).suffix else converted_meshes() / f"{stem}.obj"
+    mesh = trimesh.load(path, force="mesh")
     v, f = np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces, dtype=np.int64)
     if cell > 0:
         v, f = decimate(v, f, cell)
@@ -98,7 +120,7 @@ def pose_of(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 class RobotView:
     """The robot in the viewer: one frame per link, meshes as its children."""
 
-    def __init__(self, api: viser.SceneApi, robot: Jaco, root: str = "/robot", material: str = "toon3",
+    def __init__(self, api: viser.SceneApi, robot: Arm, root: str = "/robot", material: str = "toon3",
                  colour: tuple[int, int, int] | None = None, opacity: float | None = None):
         """``colour`` and ``opacity`` draw every link alike (the replay's translucent ghost arm)."""
         self.robot = robot
@@ -106,7 +128,7 @@ class RobotView:
         self.frames: dict[str, viser.FrameHandle] = {}
         self.meshes: list[viser.MeshHandle] = []
         visuals = urdf_visuals(robot.urdf_path)
-        placements = robot.link_placements(robot.home if robot.home is not None else np.zeros(6))
+        placements = robot.link_placements(robot.home if robot.home is not None else np.zeros(robot.dof))
         for link in dict.fromkeys(v.link for v in visuals):
             if link not in placements:
                 continue
@@ -115,7 +137,7 @@ class RobotView:
         for i, v in enumerate(visuals):
             if v.link not in self.frames:
                 continue
-            verts, faces = load_mesh(v.mesh)
+            verts, faces = load_mesh(v.file or v.mesh)
             wxyz, pos = pose_of(v.origin)
             self.meshes.append(api.add_mesh_simple(
                 f"{root}/{v.link}/mesh{i}",

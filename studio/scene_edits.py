@@ -21,7 +21,8 @@ FREE_SPOT_STEP = 0.05
 
 def meaning_of_robot(scene) -> tuple:
     r = scene.robot
-    return () if r is None else (tuple(np.round(r.base, 6)), round(r.yaw, 6), tuple(np.round(r.home, 6)))
+    return () if r is None else (r.model, tuple(np.round(r.base, 6)), round(r.yaw, 6),
+                                 None if r.home is None else tuple(np.round(r.home, 6)))
 
 
 class SceneEdits:

@@ -7,7 +7,7 @@ forward kinematics and end-effector Jacobian it needs. Then one full control ste
 hold into a square region (kinematics, every Table 4.1 row, the QP solve), timed over a closed-loop
 run from the intermediate point (relax level ``place``: the thesis's relaxed hold), with OSQP
 (default) and DAQP, and the peer measured in the same run: one step of pink (``pip install
-pin-pink``, not a dependency of taskrelax) with DAQP on the same Jaco model, a pose task plus pink's
+pin-pink``, not a dependency of taskrelax) with DAQP on the same arm model (the Jaco by default, ``--robot NAME`` another), a pose task plus pink's
 joint position and velocity limits, from the same start towards the grasp pose above the same
 region (kinematics, the QP and its solve, integration). Without pink the benchmark says so. Medians
 of per-call times, median over ``R`` runs; the machine is shared, so expect noise.
@@ -28,16 +28,18 @@ from core.control.geometry import ConeTrunk, Plane, PyramidTrunk
 from core.control.params import ConstraintParams, ControllerParams
 from core.control.solver_output import without_solver_chatter
 from core.planning import load_scene
-from core.robots import Jaco
+from core.robots import Arm
+from core.robots.fit import fit_scene
+from core.scene import SCENES_DIR
 from core.steps import ActionKind, ExecutedAction
 
 PINK_ABSENT = "pink is not installed (pip install pin-pink, with daqp): the peer was not measured"
 THESIS_MS = {"point_cone": 0.0513916, "planes": 0.180781}  # Table 6.4 (C++, i7-8550U), means
 
 
-def _time_constraint(robot: Jaco, constraint, qs: np.ndarray, with_kinematics: bool = True) -> float:
+def _time_constraint(robot: Arm, constraint, qs: np.ndarray, with_kinematics: bool = True) -> float:
     n = constraint.n_rows
-    A, lo, hi = np.zeros((n, 6)), np.zeros(n), np.zeros(n)
+    A, lo, hi = np.zeros((n, robot.dof)), np.zeros(n), np.zeros(n)
     times = np.empty(len(qs))
     clock = time.perf_counter
     if with_kinematics:
@@ -55,7 +57,7 @@ def _time_constraint(robot: Jaco, constraint, qs: np.ndarray, with_kinematics: b
     return float(np.median(times) * 1e3)
 
 
-def _time_step(scene, robot: Jaco, solver: str, q: np.ndarray, max_steps: int = 1500):
+def _time_step(scene, robot: Arm, solver: str, q: np.ndarray, max_steps: int = 1500):
     """Median and 99th percentile (ms) of the relaxed hold's steps from ``q``, QP rows, how it ended, DAQP
     fallbacks, and the end-effector poses it went through."""
     world = WorldState.initial(scene)
@@ -88,7 +90,7 @@ def _has_pink() -> bool:
         return False
 
 
-def _start_at_inter(scene, robot: Jaco, max_steps: int = 1500) -> np.ndarray:
+def _start_at_inter(scene, robot: Arm, max_steps: int = 1500) -> np.ndarray:
     """Joint angles after the exact hold from home to the intermediate point."""
     world = WorldState.initial(scene)
     world.held = "meat"
@@ -103,7 +105,7 @@ def _start_at_inter(scene, robot: Jaco, max_steps: int = 1500) -> np.ndarray:
     return q
 
 
-def _time_pink_step(robot: Jaco, q: np.ndarray, path: list[tuple[np.ndarray, np.ndarray]]) -> tuple[float, float, int]:
+def _time_pink_step(robot: Arm, q: np.ndarray, path: list[tuple[np.ndarray, np.ndarray]]) -> tuple[float, float, int]:
     """The peer: median and 99th percentile (ms) of a pink + DAQP step, and its steps.
 
     pink's FrameTask on the same end-effector frame of the same Pinocchio model with its default
@@ -132,9 +134,18 @@ def _time_pink_step(robot: Jaco, q: np.ndarray, path: list[tuple[np.ndarray, np.
     return float(np.median(t)), float(np.percentile(t, 99)), len(times)
 
 
-def measure(samples: int = 10_000, runs: int = 3, seed: int = 0) -> dict:
-    scene = load_scene("assistive")
-    robot = Jaco.from_scene(scene)
+def bench_scene(robot: str | None = None):
+    """The thesis's assistive scene served by ``robot`` (None: the Jaco's own): ``scenes/assistive_<robot>.toml``
+    when there is one (the Panda's, with cuboids its stroke takes), else the Jaco's scene with the arm swapped."""
+    if robot is None or robot == "kinova":
+        return load_scene("assistive")
+    own = SCENES_DIR / f"assistive_{robot}.toml"
+    return fit_scene(load_scene(str(own))) if own.is_file() else fit_scene(load_scene("assistive"), robot)
+
+
+def measure(samples: int = 10_000, runs: int = 3, seed: int = 0, robot_name: str | None = None) -> dict:
+    scene = bench_scene(robot_name)
+    robot = Arm.from_scene(scene)
     cp = ConstraintParams()
     rng = np.random.default_rng(seed)
     qs = np.array([robot.random_configuration(rng) for _ in range(samples)])
@@ -182,6 +193,7 @@ def measure(samples: int = 10_000, runs: int = 3, seed: int = 0) -> dict:
             out["p99_pink"].append(p99)
     med = {k: float(np.median(v)) if v else None for k, v in out.items()}
     med["pink"] = pink
+    med["robot"] = robot.description.name
     med["step_rows"] = rows
     med["step_status"] = status
     med["fallbacks"] = fallbacks
@@ -193,20 +205,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.add_argument("--samples", type=int, default=10_000, help="random configurations (default 10000)")
     ap.add_argument("--runs", type=int, default=3, help="repetitions; the median is reported (default 3)")
+    ap.add_argument("--robot", metavar="NAME", default=None,
+                    help="the arm (default: the thesis's Jaco); its assistive scene (scenes/assistive_NAME.toml if any)")
     args = ap.parse_args(argv)
     if args.samples < 1 or args.runs < 1:
         ap.error("--samples and --runs must be positive")
     with without_solver_chatter():  # OSQP's "Polishing not needed" lines (core.control.solver_output)
-        m = measure(args.samples, args.runs)
+        m = measure(args.samples, args.runs, robot_name=args.robot)
     if args.json:
-        print(json.dumps({"point_cone_ms": round(m["point_cone"], 5), "planes_ms": round(m["planes"], 5),
+        print(json.dumps({"robot": m["robot"], "point_cone_ms": round(m["point_cone"], 5), "planes_ms": round(m["planes"], 5),
                           "step_ms": round(m["step_osqp"], 5), "step_daqp_ms": round(m["step_daqp"], 5),
                           "step_rows": m["step_rows"],
                           "peer_pink_daqp_ms": round(m["step_pink"], 5) if m["pink"] else None,
                           "peer": "pink + DAQP, pose task and joint limits" if m["pink"] else PINK_ABSENT}))
         return 0
     ratio = m["planes"] / m["point_cone"]
-    print(f"constraint cost, median of {args.samples} random configurations (x{args.runs} runs), ms per call")
+    print(f"constraint cost on the {m['robot']} arm, median of {args.samples} random configurations (x{args.runs} runs), ms per call")
     print(f"{'':42s}{'ours':>10s}{'thesis (Table 6.4)':>20s}")
     print(f"{'point-cone (kinematics + row)':42s}{m['point_cone']:10.4f}{THESIS_MS['point_cone']:20.4f}")
     print(f"{'four planes (kinematics + 4 rows)':42s}{m['planes']:10.4f}{THESIS_MS['planes']:20.4f}")
@@ -215,13 +229,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'point-cone row alone':42s}{m['point_cone_rows_only']:10.4f}")
     print(f"{'four plane rows alone (vectorised)':42s}{m['planes_rows_only']:10.4f}")
     print(f"four planes / point-cone: {ratio:.2f}x here, {THESIS_MS['planes'] / THESIS_MS['point_cone']:.2f}x in the thesis")
-    print(f"full relaxed-hold step ({m['step_rows']} QP rows incl. 6 joint bounds), median over a closed-loop run:")
+    print(f"full relaxed-hold step ({m['step_rows']} QP rows incl. the joint bounds), median over a closed-loop run:")
     print(f"  OSQP {m['step_osqp']:.4f} ms (99th percentile {m['p99_osqp']:.3f})   "
           f"DAQP {m['step_daqp']:.4f} ms (99th percentile {m['p99_daqp']:.3f})")
     print(f"  runs ended: {m['step_status']}; OSQP solves finished by DAQP: {m['fallbacks']}")
     if m["pink"]:
         verdict = "no slower than" if m["step_osqp"] <= m["step_pink"] else "slower than"
-        print(f"peer, same run: pink + DAQP step (pose task + joint limits, same Jaco) {m['step_pink']:.4f} ms "
+        print(f"peer, same run: pink + DAQP step (pose task + joint limits, same arm) {m['step_pink']:.4f} ms "
               f"(99th percentile {m['p99_pink']:.3f}); our OSQP step is {verdict} it ({m['step_osqp'] / m['step_pink']:.2f}x)")
     else:
         print(f"peer: {PINK_ABSENT}")

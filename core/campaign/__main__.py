@@ -30,7 +30,7 @@ from core.campaign.results import CampaignDirError
 from core.campaign.spec import CampaignSpec
 from core.campaign.tasks import GenerationError, RandomTasks, TaskFileError, read_tasks
 from core.campaign.variants import LAYOUTS, VariantError
-from core.cli import EXIT_BAD_INPUT, EXIT_OK, Parser
+from core.cli import EXIT_BAD_INPUT, EXIT_OK, Parser, RobotChoiceError, add_robot_argument, with_robot
 from core.control.actions import RELAX_LEVELS
 from core.control.params import ControllerParams
 from core.execution.executor import ExecutionConfig
@@ -63,6 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--layout", choices=LAYOUTS, default="centres",
                    help="where objects start inside their regions: the scene's layout or random free spots; random also "
                    "sets disturbed objects down anywhere inside a region (default: centres)")
+    add_robot_argument(p)
     p.add_argument("--regions", choices=(*REGION_SHAPES, "both"), default=None,
                    help="region shape of the runs; both: drawn per run (default: the scene file's)")
     tasks = p.add_mutually_exclusive_group()
@@ -139,6 +140,7 @@ def spec_from_args(args) -> CampaignSpec:
     scene = load_scene(args.scene)
     if not scene.has_geometry:
         raise BadInput(f"scene {scene.name!r} has no geometry ([robot], [table], location centres): it cannot be executed")
+    scene = with_robot(scene, args.robot)
     path = resolve_scene_path(args.scene)
     shapes = (scene.region_shape,) if args.regions is None else REGION_SHAPES if args.regions == "both" else (args.regions,)
     spec = CampaignSpec(
@@ -153,6 +155,7 @@ def spec_from_args(args) -> CampaignSpec:
         time_budget=args.time_budget,
         action_time_limit=args.action_time_limit,
         relax=args.relax,
+        robot=args.robot,
         disturb_rate=args.disturb_rate,
         layout=args.layout,
         generate=args.generate,
@@ -214,7 +217,8 @@ def main(argv: list[str] | None = None) -> int:
             return _only(spec, out, args.only, args.json)
         with _sigterm_as_ctrl_c():
             results = run_campaign(spec, out, args.runs, engine, progress=not args.no_progress)
-    except (BadInput, TaskFileError, CampaignDirError, EngineError, VariantError, GenerationError, GenerationFailed) as e:
+    except (BadInput, TaskFileError, CampaignDirError, EngineError, VariantError, GenerationError, GenerationFailed,
+            RobotChoiceError) as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except SceneError as e:

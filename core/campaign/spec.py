@@ -22,6 +22,7 @@ from core.campaign.variants import Variant, draw_variant
 from core.control.params import ControllerParams
 from core.execution.taskloop import Disturbance
 from core.planning import scene_from_dict
+from core.robots.fit import fit_scene
 from core.scene import Scene
 from core.scene.packing import random_point
 
@@ -32,8 +33,9 @@ DISTURB_WINDOW = (1.0, 20.0)
 
 
 @lru_cache(maxsize=4)
-def _base_scene(text: str, source: str) -> Scene:
-    return scene_from_dict(tomllib.loads(text), source=source)
+def _base_scene(text: str, source: str, robot: str | None = None) -> Scene:
+    scene = scene_from_dict(tomllib.loads(text), source=source)
+    return scene if robot is None else fit_scene(scene, robot)  # --robot NAME: the arm swapped, its home by IK
 
 
 @dataclass(frozen=True)
@@ -63,6 +65,8 @@ class CampaignSpec:
     time_budget: float = 10.0
     action_time_limit: float = 30.0
     relax: str = ControllerParams.relax
+    robot: str | None = None
+    """The arm serving the scene (``--robot NAME``); None: the scene file's own."""
     disturb_rate: float = 0.0
     """Mean number of disturbances (a person moving an object, :class:`core.execution.taskloop.Disturbance`) per run."""
     generate: bool = False
@@ -75,7 +79,7 @@ class CampaignSpec:
 
     @property
     def base_scene(self) -> Scene:
-        return _base_scene(self.scene_text, self.scene_source)
+        return _base_scene(self.scene_text, self.scene_source, self.robot)
 
     def rngs(self, index: int) -> tuple[np.random.Generator, ...]:
         """The variant, task and disturbance generators of run ``index``, seeded by (seed, index)."""
@@ -118,6 +122,8 @@ class CampaignSpec:
         variant_rng, task_rng, disturb_rng = self.rngs(index)
         if self.generate:
             base = generate_scene(base.data, variant_rng)
+            if self.robot is not None:  # drawn on the file's [robot]: the swapped arm serves it
+                base = fit_scene(base, self.robot)
         variant = draw_variant(base, variant_rng, self.jitter, self.shuffle, self.shapes, self.layout)
         scene = variant.apply(base)
         people = self.disturbances(scene, disturb_rng)
@@ -130,6 +136,8 @@ class CampaignSpec:
         """The options that must match for a rerun to resume (``campaign.json``)."""
         d = asdict(self)
         d.pop("crash")
+        if d["robot"] is None:  # the scene's own arm: campaign directories from before --robot resume
+            d.pop("robot")
         d["scene_text"] = self.scene_text
         d["shapes"] = list(self.shapes)
         d["tasks"] = None if self.tasks is None else list(self.tasks)

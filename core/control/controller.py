@@ -84,6 +84,8 @@ class MotionController:
         params = params or ControllerParams()
         if params.max_acceleration is None:
             params = dataclasses.replace(params, max_acceleration=description.acceleration)
+        if params.gain is None:
+            params = dataclasses.replace(params, gain=description.gain)
         self.params = params
         self.dof = n = self.robot.dof
         self.posture_weight, self.posture_gain = description.posture_weight, description.posture_gain

@@ -87,7 +87,7 @@ class ControllerParams:
     """Table 6.3: gain, damping, stop criteria and sampling time, per control objective."""
 
     period: float = 0.005  # sampling time T (5 ms)
-    gain: float = 100.0  # eta
+    gain: float | None = None  # eta; None = the robot's (the Jaco's Table 6.3 value 100)
     damping: float = 0.001  # lambda
     error_norm: float = 0.009  # desired task error norm (converged at or below)
     pose_stability: float = 1e-6  # stability threshold, pose control

@@ -100,6 +100,8 @@ class RobotDescription:
     acceleration: float
     axis_radius: float
     posture_weight: float
+    gain: float = 100.0
+    """The controller gain eta of every objective (Table 6.3's 100 for the Jaco; ControllerParams.gain None)."""
     posture_gain: float = 1.0
     home: tuple[float, ...] | None = None
     source: str = ""
@@ -160,6 +162,7 @@ def describe(name: str) -> RobotDescription:
                                                                   tuple(float(x) for x in t.get("offset", (0.0, 0.0, 0.0)))),
             gripper=gripper, acceleration=float(data["acceleration"]), axis_radius=float(data["axis_radius"]),
             posture_weight=float(data.get("posture_weight", 0.0)), posture_gain=float(data.get("posture_gain", 1.0)),
+            gain=float(data.get("gain", 100.0)),
             home=None if home is None else tuple(float(x) for x in home), source=str(path),
         )
     except KeyError as e:
