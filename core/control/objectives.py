@@ -71,6 +71,12 @@ class PlaneDistanceObjective:
         self._nt = tuple(self._n.tolist())
         self._J0 = self._J[0]
 
+    @property
+    def distance_error(self) -> float:
+        """|d~| of the last :meth:`evaluate`, the distance-to-plane part alone (eq. 4.24), without the
+        rotation rows: what a relaxed hold's touchdown asks (:meth:`core.execution.executor.Executor._touched_down`)."""
+        return abs(float(self.error[0]))
+
     def evaluate(self, ee: EndEffector) -> tuple[np.ndarray, np.ndarray]:
         nx, ny, nz = self._nt
         px, py, pz = ee.xyz

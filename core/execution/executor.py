@@ -469,13 +469,12 @@ class Executor:
             lost = self._check_grasp()
             if lost:
                 return self._fail("grasp_lost", lost)
-            if action.kind is ActionKind.RELAXED_HOLD and self._touched_down(res.task_error):
+            plane_error = getattr(self.controller.objective, "distance_error", res.task_error)
+            if action.kind is ActionKind.RELAXED_HOLD and self._touched_down(plane_error):
                 return self._finish(f"{action}: the {self.held} touched down on the target plane (task error {res.task_error:.4f})")
         if self.world.time - rec.start > self.config.action_time_limit:
-            return self._fail(
-                "time_limit",
-                f"not finished after {self.config.action_time_limit:.0f} s of simulated time (task error {res.task_error:.4f})",
-            )
+            return self._fail("time_limit", f"not finished after {self.config.action_time_limit:.0f} s of simulated time "
+                              f"(task error {res.task_error:.4f})")
         return StepReport("running", "", self.index)
 
     def _finish(self, message: str) -> StepReport:
@@ -509,7 +508,8 @@ class Executor:
         The target plane is ``grasp_height`` above the table (eq. 4.24), computed for an object held
         exactly ``grasp_height`` below the end-effector; a real grasp sits a few millimetres off, so
         the object can meet the table just before the end-effector meets the plane, and the
-        controller would stall there. Touching down counts as arriving (our rule).
+        controller would stall there. Touching down counts as arriving (our rule). The error is the
+        plane part alone: a turn still under way (a shared region's landing yaw) must not press and twist it.
         """
         if task_error > self.config.touchdown_error or not self.world.on_table(self.held):
             self._touch_since = None
