@@ -166,7 +166,7 @@ def report_json(scene, planning, execution, wall_seconds: float) -> dict:
     if execution is None:
         out["failure"] = {"reason": planning.status, "message": f"no plan: {planning.reason}"}
         out["final_objects"] = {
-            o.name: {"position": [*scene.location(o.initial).center[:2].tolist(), scene.table_top + scene.object_size / 2],
+            o.name: {"position": [*scene.location(o.initial).center[:2].tolist(), scene.table_top + o.height / 2],
                      "location": o.initial}
             for o in scene.objects
         }

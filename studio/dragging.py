@@ -54,10 +54,12 @@ class Dragging:
 
     def put_object(self, name: str, p: np.ndarray, final: bool) -> None:
         table = self.studio.scene.table
-        half = self.studio.scene.object_size / 2  # the whole cuboid stays on the table
-        lo, hi = table.center[:2] - table.size[:2] / 2 + half, table.center[:2] + table.size[:2] / 2 - half
+        scene = self.studio.scene
+        obj = scene.object(name)  # the whole cuboid stays on the table; a shape's footprint at any yaw
+        reach = obj.size / 2 if obj.shape is None else obj.footprint_radius
+        lo, hi = table.center[:2] - table.size[:2] / 2 + reach, table.center[:2] + table.size[:2] / 2 - reach
         xy = np.clip(p[:2], lo, hi)
-        z = self.studio.scene.table_top + half
+        z = scene.table_top + scene.object_height(name) / 2
         pos = np.array([xy[0], xy[1], max(float(p[2]), z)])
         if final:
             self.studio.stage.dragging.discard(name)

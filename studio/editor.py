@@ -22,6 +22,10 @@ SOURCE = "the page"
 PALETTE = ("#d62728", "#2ca02c", "#1f5bd6", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22")
 
 
+SHAPE_KEYS = ("shape", "size", "radius", "height", "mesh", "scale")
+"""An object's shape keys in the scene file (the object's others: at, colour, density)."""
+
+
 class EditRefused(ValueError):
     """An edit the scene loader refuses: ``field`` is where the page shows ``str(self)``."""
 
@@ -111,10 +115,17 @@ class SceneDraft:
         colour = colour or PALETTE[len(objects) % len(PALETTE)]
         return self._apply("object.name", lambda d: d["objects"].__setitem__(name, {"at": at, "colour": colour}))
 
-    def set_object(self, name: str, *, new_name: str | None = None, colour: str | None = None, at: str | None = None) -> Scene:
-        """Rename, recolour or move the start of object ``name`` (one validated edit)."""
+    def set_object(self, name: str, *, new_name: str | None = None, colour: str | None = None, at: str | None = None,
+                   shape: dict | None = None) -> Scene:
+        """Rename, recolour, move the start of or reshape object ``name`` (one validated edit).
+
+        ``shape``: the object's shape keys of the scene file (issue 20): ``{"shape": "box", "size":
+        [x, y, z]}``, ``{"shape": "cylinder", "radius": r, "height": h}``, ``{"mesh": "meshes/mug.stl",
+        "scale": s}``, or ``{}`` for the scene's default cube; validated like a file (a mesh only from
+        ``scenes/``, an object the gripper cannot take refused naming the limit)."""
         self._need("objects", name, "object.name")
-        field = "object.name" if new_name not in (None, name) else "object.colour" if colour is not None else "object.at"
+        field = ("object.name" if new_name not in (None, name) else "object.shape" if shape is not None
+                 else "object.colour" if colour is not None else "object.at")
 
         def change(d):
             entry = dict(d["objects"][name])
@@ -122,6 +133,8 @@ class SceneDraft:
                 entry["colour"] = colour
             if at is not None:
                 entry["at"] = at
+            if shape is not None:
+                entry = {k: v for k, v in entry.items() if k not in SHAPE_KEYS} | shape
             if new_name not in (None, name):
                 if new_name in d["objects"]:
                     raise EditRefused("object.name", f"there is already an object {new_name!r}; choose another name")

@@ -15,6 +15,8 @@ from core.scene import Scene, scene_files
 from studio import fragments
 
 NONE = "(none)"
+CUBE = "cube"
+"""The shape choice of an object without its own: the scene's default cube (``object_size``)."""
 FIELDS = ("object", "location", "regions", "scene")
 
 
@@ -29,6 +31,11 @@ class EditorPanel:
     object_name: viser.GuiTextHandle
     object_colour: viser.GuiTextHandle
     object_at: viser.GuiDropdownHandle
+    object_shape: viser.GuiDropdownHandle
+    object_size: viser.GuiVector3Handle
+    object_cylinder: viser.GuiVector2Handle
+    object_mesh: viser.GuiTextHandle
+    object_scale: viser.GuiNumberHandle
     object_apply: viser.GuiButtonHandle
     object_add: viser.GuiButtonHandle
     object_remove: viser.GuiButtonHandle
@@ -62,7 +69,8 @@ class EditorPanel:
     def show_object(self, scene: Scene, placement: dict) -> None:
         name = self.object.value
         has = name in scene.object_names
-        for h in (self.object_name, self.object_colour, self.object_at, self.object_apply, self.object_remove):
+        for h in (self.object_name, self.object_colour, self.object_at, self.object_shape, self.object_size, self.object_cylinder,
+                  self.object_mesh, self.object_scale, self.object_apply, self.object_remove):
             h.disabled = not has
         if has:
             o = scene.object(name)
@@ -70,9 +78,28 @@ class EditorPanel:
             self.object_colour.value = o.colour
             at = placement.get(name) or o.initial
             self.object_at.value = at if at in self.object_at.options else self.object_at.options[0]
+            g = o.geometry
+            self.object_shape.value = CUBE if o.shape is None else g.kind
+            self.object_size.value = tuple(round(float(v), 4) for v in g.size)
+            self.object_cylinder.value = (round(float(g.radius), 4), round(float(g.height), 4))
+            self.object_mesh.value = g.mesh or ""
+            self.object_scale.value = float(g.scale)
         else:
             self.object_name.value = ""
             self.object_colour.value = ""
+
+    def shape_keys(self) -> dict:
+        """The scene-file keys of the shape the fields show (:meth:`studio.editor.SceneDraft.set_object`)."""
+        kind = self.object_shape.value
+        if kind == "box":
+            return {"shape": "box", "size": [float(v) for v in self.object_size.value]}
+        if kind == "cylinder":
+            r, h = self.object_cylinder.value
+            return {"shape": "cylinder", "radius": float(r), "height": float(h)}
+        if kind == "mesh":
+            out = {"mesh": str(self.object_mesh.value).strip()}
+            return out | ({"scale": float(self.object_scale.value)} if float(self.object_scale.value) != 1.0 else {})
+        return {}
 
     def show_location(self, scene: Scene, centres: dict) -> None:
         name = self.location.value
@@ -138,6 +165,12 @@ def build_editor(gui: viser.GuiApi, tab, scene: Scene) -> EditorPanel:
             object_name = gui.add_text("Object name", "")
             object_colour = gui.add_text("Colour", "", hint='"#rrggbb"')
             object_at = gui.add_dropdown("Starts at", [NONE])
+            object_shape = gui.add_dropdown("Shape", (CUBE, "box", "cylinder", "mesh"), initial_value=CUBE,
+                                            hint="cube: the scene's object size; box, cylinder or a mesh file of scenes/")
+            object_size = gui.add_vector3("Box size (x, y, z)", (0.08, 0.08, 0.08), step=0.005, hint="metres (shape box)")
+            object_cylinder = gui.add_vector2("Radius, height", (0.04, 0.08), step=0.005, hint="metres (shape cylinder)")
+            object_mesh = gui.add_text("Mesh file", "", hint="an STL, OBJ or PLY in scenes/, e.g. meshes/mug.stl (shape mesh)")
+            object_scale = gui.add_number("Mesh scale", 1.0, min=0.001, step=0.01, hint="the mesh's units to metres")
             object_apply = gui.add_button("Apply object")
             object_add = gui.add_button("Add object", icon=viser.Icon.PLUS)
             object_remove = gui.add_button("Remove object", icon=viser.Icon.TRASH, color="red")
@@ -159,7 +192,8 @@ def build_editor(gui: viser.GuiApi, tab, scene: Scene) -> EditorPanel:
                                          hint="side L of square regions or radius R of circular ones (§6.3.1)")
             region_apply = gui.add_button("Apply size")
             errors["regions"] = gui.add_html("")
-    return EditorPanel(scene_file, open_, blank, save, reach, obj, object_name, object_colour, object_at, object_apply,
+    return EditorPanel(scene_file, open_, blank, save, reach, obj, object_name, object_colour, object_at, object_shape,
+                       object_size, object_cylinder, object_mesh, object_scale, object_apply,
                        object_add, object_remove, loc, location_name, location_label, location_center, location_capacity,
                        location_size, location_apply,
                        location_add, location_remove, region_size, region_apply, errors)

@@ -235,4 +235,4 @@ class RunTab:
                 raise Refused(f"the {name} is in the gripper: drag another object, or wait until it is placed")
         c = self.studio.region_centres.get(location)
         c = np.asarray(c if c is not None else self.studio.scene.location(location).center, dtype=float)
-        self.studio.dragging.put_object(name, np.array([c[0], c[1], self.studio.scene.table_top + self.studio.scene.object_size / 2]), final=True)
+        self.studio.dragging.put_object(name, np.array([c[0], c[1], self.studio.scene.table_top + self.studio.scene.object_height(name) / 2]), final=True)

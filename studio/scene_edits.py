@@ -103,7 +103,8 @@ class SceneEdits:
         ui, name = self.ui, self.ui.object.value
         self._fold_page()
         new = str(ui.object_name.value).strip()
-        self.studio.draft.set_object(name, new_name=new, colour=str(ui.object_colour.value).strip(), at=ui.object_at.value)
+        self.studio.draft.set_object(name, new_name=new, colour=str(ui.object_colour.value).strip(), at=ui.object_at.value,
+                                     shape=ui.shape_keys())
         self._show((new, None))
 
     def add_object(self) -> None:

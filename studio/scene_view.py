@@ -1,7 +1,7 @@
 """The static part of the 3D view, drawn from the scene file (thesis §6.2, Fig. 6.1).
 
 Table, walls and seat as boxes; the regions as thin coloured squares or discs on the table top with
-their labels; the cuboids as boxes that the stream loop moves; a transform handle per object and per
+their labels; the objects as boxes, cylinders or meshes (their shapes) that the stream loop moves; a transform handle per object and per
 region (shown in *drag mode*) so that a person can move them and the scene reacts.
 """
 
@@ -42,7 +42,8 @@ def rgb(colour: str) -> tuple[int, int, int]:
 class SceneHandles:
     """Handles the stream loop and the drag callbacks need."""
 
-    objects: dict[str, viser.BoxHandle] = field(default_factory=dict)
+    objects: dict[str, viser.SceneNodeHandle] = field(default_factory=dict)
+    """Each object as a box, a cylinder or a mesh (:func:`add_object`)."""
     boxes: list[viser.BoxHandle] = field(default_factory=list)
     """Table, walls and seat (their material follows the detailed-look toggle)."""
     grid: viser.SceneNodeHandle | None = None
@@ -102,14 +103,27 @@ def add_static_scene(api: viser.SceneApi, scene: Scene) -> SceneHandles:
     placement = scene.initial_placement
     for obj in scene.objects:
         center = scene.location(placement[obj.name]).center
-        pos = (0.0, 0.0, scene.table_top + obj.size / 2) if center is None else (center[0], center[1], scene.table_top + obj.size / 2)
-        handles.objects[obj.name] = api.add_box(
-            f"/world/objects/{obj.name}", rgb(obj.colour), (obj.size,) * 3, position=pos, material=m
-        )
+        z = scene.table_top + obj.height / 2
+        pos = (0.0, 0.0, z) if center is None else (center[0], center[1], z)
+        handles.objects[obj.name] = add_object(api, obj, pos, m)
         handles.object_labels[obj.name] = api.add_label(
-            f"/world/objects/{obj.name}/label", obj.name, position=(0.0, 0.0, obj.size / 2 + 0.01), anchor="bottom-center", font_screen_scale=0.8
+            f"/world/objects/{obj.name}/label", obj.name, position=(0.0, 0.0, obj.height / 2 + 0.01), anchor="bottom-center",
+            font_screen_scale=0.8,
         )
     return handles
+
+
+def add_object(api: viser.SceneApi, obj, position, material: str = FAST_MATERIAL) -> viser.SceneNodeHandle:
+    """Object ``obj`` drawn as what it is (issue 20): a box of its size, a cylinder, or its mesh
+    (the triangles the simulation reads), its frame at the centre of its bounding box like MuJoCo's."""
+    shape, name, colour = obj.geometry, f"/world/objects/{obj.name}", rgb(obj.colour)
+    if shape.kind == "cylinder":
+        return api.add_cylinder(name, radius=shape.radius, height=shape.height, color=colour, radial_segments=32,
+                                position=position, material=material)
+    if shape.kind == "mesh":
+        return api.add_mesh_simple(name, shape.vertices.astype(np.float32), shape.faces.astype(np.uint32), color=colour,
+                                   position=position, material=material, flat_shading=False)
+    return api.add_box(name, colour, tuple(shape.size), position=position, material=material)
 
 
 def region_label(scene: Scene, name: str, count: int) -> str:

@@ -6,7 +6,8 @@ by default) per region shape and relax level: simulated seconds, wall seconds of
 real-time factor. Per level, the simulated seconds summed over the tasks and shapes, and the ratio
 of level ``all`` to level ``place`` (goal: at most 0.70, with every run at least 10x faster than
 real time). Medians over the runs; the machine is shared, so expect noise in the wall times (the
-simulated times are deterministic). ``--json`` prints ``{"runs": [...], "levels": {...}, "ratio"}``.
+simulated times are deterministic). ``--json`` prints ``{"runs": [...], "levels": {...}, "ratio", "shapes": [...]}``; ``shapes``: a row per object
+shape (:mod:`core.bench.shapes`, issue 20; ``--shapes without`` leaves them out, ``only`` runs them alone).
 
 Where the time goes, per action kind and level (``actions`` in each run and level of the JSON, a
 table in the text): the simulated seconds of the actions of that kind, and their *joint floor*: for
@@ -25,6 +26,7 @@ import time
 
 import numpy as np
 
+from core.bench.shapes import print_rows, shape_rows
 from core.control.actions import RELAX_LEVELS
 from core.control.controller import MotionController
 from core.control.params import ControllerParams
@@ -128,6 +130,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--regions", choices=REGION_SHAPES, default=None, help="one region shape (default: both)")
     p.add_argument("--relax", choices=RELAX_LEVELS, default=None, help="one relax level (default: both, and their ratio)")
     p.add_argument("--no-trace", action="store_true", help="do not record the per-step trace")
+    p.add_argument("--shapes", choices=("with", "without", "only"), default="with",
+                   help="the rows of one transfer per object shape (core.bench.shapes): with the thesis rows (default), "
+                   "without them, or only them")
     args = p.parse_args(argv)
     if args.runs < 1:
         p.error("--runs must be at least 1")
@@ -136,10 +141,19 @@ def main(argv: list[str] | None = None) -> int:
     levels = [args.relax] if args.relax else list(RELAX_LEVELS)
     try:
         with quiet_stdout():
-            r = compare(tasks, shapes, levels, args.runs, record=not args.no_trace)
+            rows = shape_rows(shapes, args.runs, record=not args.no_trace) if args.shapes != "without" else None
+            r = compare(tasks, shapes, levels, args.runs, record=not args.no_trace) if args.shapes != "only" else None
     except RuntimeError as e:
         print(f"error: {e}")
         return 1
+    if r is None:
+        if args.json:
+            print(json.dumps({"shapes": rows}, indent=2))
+        else:
+            print_rows(rows, args.runs)
+        return 0
+    if rows is not None:
+        r["shapes"] = rows
     if args.json:
         print(json.dumps(r, indent=2))
         return 0
@@ -167,4 +181,6 @@ def main(argv: list[str] | None = None) -> int:
     if r["ratio"] is not None:
         print(f"all / place = {r['ratio']:.2f} ({'meets' if r['ratio'] <= RATIO_GOAL else 'misses'} the {RATIO_GOAL:.2f} goal); "
               f"default level: {r['default']}")
+    if rows is not None:
+        print_rows(rows, args.runs)
     return 0

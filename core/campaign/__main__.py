@@ -27,6 +27,7 @@ from core.campaign.engines import EngineError, LocalEngine, RayEngine, import_ra
 from core.campaign.generate import GenerationFailed
 from core.campaign.lasso_check import STANDING_CYCLES
 from core.campaign.results import CampaignDirError
+from core.campaign.shapes import OBJECT_KINDS, ShapeDrawError, parse_kinds
 from core.campaign.spec import CampaignSpec
 from core.campaign.tasks import GenerationError, RandomTasks, TaskFileError, read_tasks
 from core.campaign.variants import LAYOUTS, VariantError
@@ -66,6 +67,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_robot_argument(p)
     p.add_argument("--regions", choices=(*REGION_SHAPES, "both"), default=None,
                    help="region shape of the runs; both: drawn per run (default: the scene file's)")
+    p.add_argument("--shapes", default=None, metavar="KINDS",
+                   help=f"draw every object's shape and size per run among KINDS, comma separated ({', '.join(OBJECT_KINDS)}) "
+                   "or all (default: the scene file's shapes)")
     tasks = p.add_mutually_exclusive_group()
     tasks.add_argument("--tasks", metavar="FILE", help="formulas, one a line (# comments); run i takes line i mod count")
     tasks.add_argument("--random", action="store_true", help="random satisfiable co-safe formulas (the default)")
@@ -137,6 +141,10 @@ def spec_from_args(args) -> CampaignSpec:
         if bad:
             raise BadInput(message)
     lo, hi = _transfers(args.transfers)
+    try:
+        kinds = None if args.shapes is None else parse_kinds(args.shapes)
+    except ValueError as e:
+        raise BadInput(str(e)) from None
     scene = load_scene(args.scene)
     if not scene.has_geometry:
         raise BadInput(f"scene {scene.name!r} has no geometry ([robot], [table], location centres): it cannot be executed")
@@ -150,6 +158,7 @@ def spec_from_args(args) -> CampaignSpec:
         jitter=args.jitter,
         shuffle=args.shuffle,
         shapes=tuple(shapes),
+        object_kinds=kinds,
         tasks=tuple(read_tasks(args.tasks, scene)) if args.tasks else None,
         random=None if args.tasks else RandomTasks(args.depth, lo, hi, standing=args.standing),
         time_budget=args.time_budget,
@@ -217,8 +226,8 @@ def main(argv: list[str] | None = None) -> int:
             return _only(spec, out, args.only, args.json)
         with _sigterm_as_ctrl_c():
             results = run_campaign(spec, out, args.runs, engine, progress=not args.no_progress)
-    except (BadInput, TaskFileError, CampaignDirError, EngineError, VariantError, GenerationError, GenerationFailed,
-            RobotChoiceError) as e:
+    except (BadInput, TaskFileError, CampaignDirError, EngineError, VariantError, ShapeDrawError, GenerationError,
+            GenerationFailed, RobotChoiceError) as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except SceneError as e:

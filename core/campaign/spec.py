@@ -60,6 +60,8 @@ class CampaignSpec:
     jitter: float = 0.04
     shuffle: bool = False
     shapes: tuple[str, ...] = ("square",)
+    object_kinds: tuple[str, ...] | None = None
+    """Object shapes drawn per run (``--shapes``, :mod:`core.campaign.shapes`); None: the scene file's."""
     tasks: tuple[str, ...] | None = None
     random: RandomTasks | None = None
     time_budget: float = 10.0
@@ -124,7 +126,7 @@ class CampaignSpec:
             base = generate_scene(base.data, variant_rng)
             if self.robot is not None:  # drawn on the file's [robot]: the swapped arm serves it
                 base = fit_scene(base, self.robot)
-        variant = draw_variant(base, variant_rng, self.jitter, self.shuffle, self.shapes, self.layout)
+        variant = draw_variant(base, variant_rng, self.jitter, self.shuffle, self.shapes, self.layout, self.object_kinds)
         scene = variant.apply(base)
         people = self.disturbances(scene, disturb_rng)
         if self.tasks is not None:
@@ -140,5 +142,9 @@ class CampaignSpec:
             d.pop("robot")
         d["scene_text"] = self.scene_text
         d["shapes"] = list(self.shapes)
+        if self.object_kinds is None:  # campaigns without --shapes resume as before
+            d.pop("object_kinds")
+        else:
+            d["object_kinds"] = list(self.object_kinds)
         d["tasks"] = None if self.tasks is None else list(self.tasks)
         return d

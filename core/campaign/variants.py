@@ -14,16 +14,19 @@ from its row alone. :func:`draw_variant` draws one from a seeded generator:
 * the region shape is one of ``shapes`` drawn uniformly;
 * with ``layout="random"`` every object starts at a random free spot inside its region
   (:func:`core.scene.packing.random_layout`), not at the centre or the packing's slots.
+* with ``object_kinds`` (``--shapes``) every object's shape and size is drawn
+  (:func:`core.campaign.shapes.draw_shapes`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from core.campaign.shapes import draw_shapes, with_shapes
 from core.scene import Scene
 from core.scene.packing import random_layout
 
@@ -39,13 +42,15 @@ class VariantError(ValueError):
 
 @dataclass(frozen=True)
 class Variant:
-    """A scene variant: region shape, region centres ``{location: (x, y)}``, placement ``{object: location}``."""
+    """A scene variant: region shape, region centres ``{location: (x, y)}``, placement ``{object: location}``,
+    and ``objects``: ``{object: scene-file shape keys}`` for the objects given a drawn shape (``--shapes``)."""
 
     shape: str
     centers: dict[str, tuple[float, float]]
     placement: dict[str, str]
     positions: dict[str, tuple[float, float]] | None = None
     """Where each object's centre starts (``--layout random``); None: the scene's layout."""
+    objects: dict[str, dict] = field(default_factory=dict)
 
     def apply(self, scene: Scene) -> Scene:
         """The base ``scene`` with this variant's regions, centres, initial placement and positions."""
@@ -55,7 +60,8 @@ class Variant:
         at = self.positions or {}
         objects = tuple(dataclasses.replace(o, initial=self.placement[o.name], position=at.get(o.name, o.position))
                         for o in scene.objects)
-        return dataclasses.replace(scene.with_regions(self.shape), locations=locations, objects=objects)
+        varied = dataclasses.replace(scene.with_regions(self.shape), locations=locations, objects=objects)
+        return with_shapes(varied, self.objects)
 
     def to_json(self) -> dict:
         d = {
@@ -65,13 +71,16 @@ class Variant:
         }
         if self.positions is not None:
             d["positions"] = {k: [float(v[0]), float(v[1])] for k, v in self.positions.items()}
+        if self.objects:  # a campaign without --shapes keeps its rows as they were
+            d["objects"] = {k: dict(v) for k, v in self.objects.items()}
         return d
 
     @classmethod
     def from_json(cls, d: dict) -> "Variant":
         positions = d.get("positions")
         return cls(d["shape"], {k: (float(v[0]), float(v[1])) for k, v in d["centers"].items()}, dict(d["placement"]),
-                   None if positions is None else {k: (float(v[0]), float(v[1])) for k, v in positions.items()})
+                   None if positions is None else {k: (float(v[0]), float(v[1])) for k, v in positions.items()},
+                   {k: dict(v) for k, v in (d.get("objects") or {}).items()})
 
 
 def _on_table(scene: Scene, xy: np.ndarray) -> bool:
@@ -91,7 +100,7 @@ LAYOUTS = ("centres", "random")
 
 
 def draw_variant(scene: Scene, rng: np.random.Generator, jitter: float, shuffle: bool, shapes: tuple[str, ...],
-                 layout: str = "centres") -> Variant:
+                 layout: str = "centres", object_kinds: tuple[str, ...] | None = None) -> Variant:
     """One variant of ``scene`` (see the module docstring); deterministic given ``rng``'s state."""
     shape = shapes[int(rng.integers(len(shapes)))]
     placed: list[np.ndarray] = []
@@ -116,6 +125,8 @@ def draw_variant(scene: Scene, rng: np.random.Generator, jitter: float, shuffle:
     else:
         placement = dict(scene.initial_placement)
     variant = Variant(shape, centers, placement)
+    if object_kinds:  # the shapes first: a random layout keeps each object's own footprint
+        variant = dataclasses.replace(variant, objects=draw_shapes(variant.apply(scene), rng, tuple(object_kinds)))
     if layout == "random":
         drawn = random_layout(variant.apply(scene), rng)
         variant = dataclasses.replace(variant, positions={k: (float(v[0]), float(v[1])) for k, v in drawn.items()})

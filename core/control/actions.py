@@ -80,6 +80,7 @@ from core.control.params import ConstraintParams
 from core.robots import EndEffector, describe, pointing_down
 from core.robots.jaco import JACO
 from core.scene.packing import initial_layout
+from core.scene.shapes import ObjectShape, grasp_depth_height
 from core.steps import ActionKind
 
 # constraint families (rows of Table 4.1)
@@ -202,9 +203,11 @@ on one in a region that holds several."""
 class WorldState:
     """What the controller reads from the world each step.
 
-    ``objects``: name -> 4x4 pose of the cuboid's geometric centre (world); ``held``: the object in
+    ``objects``: name -> 4x4 pose of the object's geometric centre (world); ``held``: the object in
     the gripper or None; ``regions``: location name -> region centre on the table top (3,), plus the
-    scene's ``inter`` point under the name ``"inter"``.
+    scene's ``inter`` point under the name ``"inter"``; ``shapes``: name -> its
+    :class:`~core.scene.shapes.ObjectShape` (a name not there is the default cube of side
+    ``object_size``, the thesis's cuboid).
     """
 
     objects: dict[str, np.ndarray]
@@ -212,6 +215,25 @@ class WorldState:
     held: str | None = None
     object_size: float = 0.08
     placement: dict[str, str] = field(default_factory=dict)
+    shapes: dict[str, ObjectShape] = field(default_factory=dict)
+
+    def shape(self, name: str | None) -> ObjectShape:
+        """The shape of object ``name`` (the default cube for None or a name without one)."""
+        s = self.shapes.get(name)
+        return s if s is not None else ObjectShape.cube(self.object_size)
+
+    def height(self, name: str | None) -> float:
+        s = self.shapes.get(name)
+        return self.object_size if s is None else s.height
+
+    def radius(self, name: str | None) -> float:
+        """Footprint circumradius r of ``name`` (``l sqrt(2)/2`` for the cube)."""
+        s = self.shapes.get(name)
+        return self.object_size * np.sqrt(2.0) / 2.0 if s is None else s.radius
+
+    def grasp_height(self, name: str | None, grasp_height: float) -> float:
+        """End-effector height over ``name``'s base when grasping it (:func:`core.scene.shapes.grasp_depth_height`)."""
+        return grasp_depth_height(self.height(name), self.object_size, grasp_height)
 
     @classmethod
     def initial(cls, scene, placement: dict[str, str] | None = None) -> "WorldState":
@@ -220,25 +242,26 @@ class WorldState:
         regions = {loc.name: np.array(loc.center, dtype=float) + [0.0, 0.0, scene.table_top] for loc in scene.locations}
         if scene.robot is not None:
             regions["inter"] = np.array(scene.robot.inter, dtype=float)
-        half = scene.object_size / 2.0
+        shapes = {o.name: o.geometry for o in scene.objects}
         shared = dataclasses.replace(scene, objects=tuple(dataclasses.replace(o, initial=placement[o.name])
                                                           for o in scene.objects if o.name in placement))
         layout = initial_layout(shared)  # several objects in one location stand apart (core.scene.packing)
         objects = {}
         for name, loc in placement.items():
             T = np.eye(4)
+            half = (shapes[name].height if name in shapes else scene.object_size) / 2.0
             T[:3, 3] = [*layout.get(name, regions[loc][:2]), regions[loc][2] + half]
             objects[name] = T
-        return cls(objects, regions, None, scene.object_size, placement)
+        return cls(objects, regions, None, scene.object_size, placement, shapes)
 
     def object_base(self, name: str) -> np.ndarray:
         """Centre of the object's bottom face."""
         T = self.objects[name]
-        return T[:3, 3] - T[:3, 2] * (self.object_size / 2.0)
+        return T[:3, 3] - T[:3, 2] * (self.height(name) / 2.0)
 
     def object_top(self, name: str) -> np.ndarray:
         T = self.objects[name]
-        return T[:3, 3] + T[:3, 2] * (self.object_size / 2.0)
+        return T[:3, 3] + T[:3, 2] * (self.height(name) / 2.0)
 
     def object_yaw(self, name: str) -> float:
         R = self.objects[name][:3, :3]
@@ -281,28 +304,31 @@ def fingers(scene) -> tuple[float, float]:
     return g.reach, g.band
 
 
-def finger_clearance(yaw: float, centre, neighbours, size: float, pads: tuple[float, float] = (FINGER_REACH, FINGER_BAND)) -> float:
+def finger_clearance(yaw: float, centre, neighbours, radius, pads: tuple[float, float] = (FINGER_REACH, FINGER_BAND)) -> float:
     """How far the nearest neighbour keeps from the open fingers of a gripper pointing down at ``yaw``
     above ``centre``: the least distance across the closing axis of the neighbours within the fingers'
-    reach along it, less the band the pads and a footprint (half-diagonal) need; inf when none is near.
+    reach along it, less the band the pads and a footprint (``radius``: each neighbour's footprint
+    circumradius, the half-diagonal of a cube) need; inf when none is near.
     ``pads`` is the gripper's (reach, band), :func:`fingers`."""
     reach, band = pads
     f = np.array([-np.sin(yaw), np.cos(yaw)])  # the closing direction: the y axis of pointing_down(yaw)
     v = np.asarray(neighbours, dtype=float).reshape(-1, 2) - np.asarray(centre, dtype=float)[:2]
-    r = size * np.sqrt(2.0) / 2.0
+    r = np.asarray(radius, dtype=float) if np.ndim(radius) else float(radius)
     along, across = np.abs(v @ f), np.abs(v @ np.array([-f[1], f[0]]))
     near = along < reach + r
-    return float(np.min(across[near]) - band - r) if near.any() else np.inf
+    if not near.any():
+        return np.inf
+    return float(np.min(across[near] - band - (r[near] if np.ndim(r) else r)))
 
 
-def clear_yaw(candidates, current: float, centre, neighbours, size: float,
+def clear_yaw(candidates, current: float, centre, neighbours, radius,
               pads: tuple[float, float] = (FINGER_REACH, FINGER_BAND)) -> float:
     """Among ``candidates`` the yaw whose open fingers keep farthest from the neighbours (ours, issue 9);
     all that keep clear (or tie within 1 mm) go by the least turn from ``current``."""
     candidates = list(candidates)
     if not len(neighbours):
         return min(candidates, key=lambda y: abs(_turn(y, current)))
-    score = {y: min(finger_clearance(y, centre, neighbours, size, pads), 0.05) for y in candidates}
+    score = {y: min(finger_clearance(y, centre, neighbours, radius, pads), 0.05) for y in candidates}
     best = max(score.values())
     return min((y for y in candidates if score[y] >= best - 1e-3), key=lambda y: abs(_turn(y, current)))
 
@@ -311,17 +337,39 @@ def _turn(yaw: float, current: float) -> float:
     return float((yaw - current + np.pi) % (2 * np.pi) - np.pi)
 
 
-def landing_yaw(current: float, centre, neighbours, size: float, pads: tuple[float, float] = (FINGER_REACH, FINGER_BAND)) -> float:
-    """The yaw to put a held cuboid down with at ``centre``: within 90° of ``current`` (5° steps), the
+def landing_yaw(current: float, centre, neighbours, radius, pads: tuple[float, float] = (FINGER_REACH, FINGER_BAND)) -> float:
+    """The yaw to put a held object down with at ``centre``: within 90° of ``current`` (5° steps), the
     fingers opening away from the neighbours (:func:`clear_yaw`)."""
-    return clear_yaw(current + np.radians(np.arange(-90, 91, 5)), current, centre, neighbours, size, pads)
+    return clear_yaw(current + np.radians(np.arange(-90, 91, 5)), current, centre, neighbours, radius, pads)
 
 
 def neighbour_centres(world: "WorldState", centre, skip=(), within: float = 0.25) -> np.ndarray:
     """Centres (k x 2) of the resting objects within ``within`` of ``centre``, but those in ``skip``."""
-    pts = [world.objects[n][:2, 3] for n in world.resting() if n not in skip]
-    pts = np.array(pts).reshape(-1, 2)
-    return pts[np.linalg.norm(pts - np.asarray(centre, dtype=float)[:2], axis=1) < within]
+    return neighbours(world, centre, skip, within)[0]
+
+
+def neighbours(world: "WorldState", centre, skip=(), within: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (k x 2) and footprint radii (k) of the resting objects within ``within`` of ``centre``,
+    but those in ``skip``."""
+    names = [n for n in world.resting() if n not in skip]
+    pts = np.array([world.objects[n][:2, 3] for n in names]).reshape(-1, 2)
+    radii = np.array([world.radius(n) for n in names])
+    near = np.linalg.norm(pts - np.asarray(centre, dtype=float)[:2], axis=1) < within
+    return pts[near], radii[near]
+
+
+def grasp_yaws(world: "WorldState", obj: str, here: float) -> list[float]:
+    """The yaws the fingers may close on ``obj`` at, the nearest to ``here`` first (grasps from geometry):
+    a cube's four faces, a box's two across its narrowest side, a mesh's least-width antipodal pair
+    and its half turn, and for a cylinder any yaw (``here`` and every 15° within 90° of it)."""
+    shape, oy = world.shape(obj), world.object_yaw(obj)
+    if shape.is_cube:
+        return [face_yaw(oy, here) + k * np.pi / 2.0 for k in (0, 1, -1, 2)]
+    yaws = shape.grasp_yaws()
+    if yaws is None:
+        return [here + float(np.radians(a)) for a in (0, 15, -15, 30, -30, 45, -45, 60, -60, 75, -75, 90, -90)]
+    out = [here + _turn(oy + a, here) for a in yaws]
+    return sorted(out, key=lambda y: abs(y - here))
 
 
 def pose_target(kind: ActionKind, obj: str, location: str, world: WorldState, scene, ee: EndEffector,
@@ -336,15 +384,14 @@ def pose_target(kind: ActionKind, obj: str, location: str, world: WorldState, sc
     keep = pointing_down(ee_yaw(start.rotation))
     if kind in (ActionKind.PRE_MOVE, ActionKind.MOVE):
         base, top = world.object_base(obj), world.object_top(obj)
-        here, oy = ee_yaw(start.rotation), world.object_yaw(obj)
-        faces = [face_yaw(oy, here) + k * np.pi / 2.0 for k in (0, 1, -1, 2)]
-        rot = pointing_down(clear_yaw(faces, here, base, neighbour_centres(world, base, skip=(obj,)), world.object_size,
-                                      fingers(scene)))
+        here = ee_yaw(start.rotation)
+        faces = grasp_yaws(world, obj, here)
+        rot = pointing_down(clear_yaw(faces, here, base, *neighbours(world, base, skip=(obj,)), fingers(scene)))
         if kind is ActionKind.PRE_MOVE:
             return np.array([base[0], base[1], top[2] + spec.approach_height]), rot
-        return np.array([base[0], base[1], base[2] + spec.grasp_height]), rot
+        return np.array([base[0], base[1], base[2] + world.grasp_height(obj, spec.grasp_height)]), rot
     if kind is ActionKind.POST_GRASP_HOLD:
-        z = start.position[2] - spec.grasp_height + world.object_size + spec.approach_height
+        z = start.position[2] - world.grasp_height(obj, spec.grasp_height) + world.height(obj) + spec.approach_height
         return np.array([start.position[0], start.position[1], z]), keep
     if kind is ActionKind.HOLD:
         return np.array(world.regions.get("inter", spec.inter), dtype=float), keep
@@ -354,10 +401,11 @@ def pose_target(kind: ActionKind, obj: str, location: str, world: WorldState, sc
     raise ValueError(f"{kind.title} has no pose target (Table 4.1)")
 
 
-def target_plane(location: str, world: WorldState, scene) -> Plane:
-    """The relaxed hold's target plane: horizontal, ``grasp_height`` above the region centre (eq. 4.24)."""
+def target_plane(location: str, world: WorldState, scene, obj: str | None = None) -> Plane:
+    """The relaxed hold's target plane: horizontal, the grasp height of ``obj`` (default: the held
+    object) above the region centre, where it touches the table (eq. 4.24)."""
     c = world.region(location)
-    return Plane(np.array([0.0, 0.0, 1.0]), float(c[2] + scene.robot.grasp_height))
+    return Plane(np.array([0.0, 0.0, 1.0]), float(c[2] + world.grasp_height(obj or world.held, scene.robot.grasp_height)))
 
 
 def relaxed_plane(relaxation: Relaxation, action, world: WorldState, scene, ee: EndEffector,
@@ -373,13 +421,13 @@ def relaxed_plane(relaxation: Relaxation, action, world: WorldState, scene, ee: 
     """
     rule = relaxation.plane
     if rule == PLANE_TARGET:
-        return target_plane(action.location, world, scene)
+        return target_plane(action.location, world, scene, action.object)
     if rule in (PLANE_LIFT, PLANE_CLEAR):
         height = float(pose_target(action.kind, action.object, action.location, world, scene, ee, start)[0][2])
         if rule == PLANE_CLEAR:
             cp = constraint_params or ConstraintParams()
-            base = height - scene.robot.approach_height - world.object_size
-            height = min(height, base + cp.object_cut_height + cp.clear_margin)
+            base = height - scene.robot.approach_height - world.height(action.object)
+            height = min(height, base + cut_height(world, action.object, cp) + cp.clear_margin)
     elif rule == PLANE_CARRY and not low:
         height = float(np.asarray(world.regions.get("inter", scene.robot.inter), dtype=float)[2])
     elif rule == PLANE_CARRY:
@@ -400,7 +448,21 @@ def carry_height(world: WorldState, scene, constraint_params: ConstraintParams |
     lower down, is flat, and the tidy scene's cup slipped from the fingers on its way down one."""
     cp = constraint_params or ConstraintParams()
     inter = float(np.asarray(world.regions.get("inter", scene.robot.inter), dtype=float)[2])
-    return min(inter, scene.table_top + world.object_size + scene.robot.approach_height + cp.carry_rise)
+    return min(inter, scene.table_top + world.height(world.held) + scene.robot.approach_height + cp.carry_rise)
+
+
+def cone_angle(world: WorldState, name: str | None, cp: ConstraintParams) -> float:
+    """The line-cone W(l_z,cone)'s angle while object ``name`` is handled: Table 6.2's ``cone_angle``, narrowed
+    to ``cone_tip_fraction`` of the tip-over angle of an object that falls over more easily (the cube keeps it)."""
+    if name is None or name not in world.shapes:
+        return cp.cone_angle
+    return min(cp.cone_angle, cp.cone_tip_fraction * world.shape(name).tip_angle)
+
+
+def cut_height(world: WorldState, name: str, cp: ConstraintParams) -> float:
+    """Height of W(c_j)'s cut plane above object ``name``'s base (eq. 4.10): Table 6.2's
+    ``object_cut_height`` for the cube, as far above a taller object's top as above the cube's."""
+    return cp.object_cut_height + max(world.height(name) - world.object_size, 0.0)
 
 
 def cylinder_objects(spec: ActionSpec, obj: str, world: WorldState) -> list[str]:

@@ -150,13 +150,14 @@ class MotionController:
         builders = {
             A.VELOCITY: self._limits,
             A.ENVIRONMENT: lambda: [PlaneKeepOut.of("W(pi_1..3)", scene.environment_planes, cp.env_eta, cp.env_safe)],
-            A.OBJECTS: lambda: [ObjectCylinders(self._cyl_names, self._bases(world), self.object_radius,
-                                                cp.object_cut_height, cp.object_eta_line, cp.object_eta_plane)]
+            A.OBJECTS: lambda: [ObjectCylinders(self._cyl_names, self._bases(world), [world.radius(n) for n in self._cyl_names],
+                                                [A.cut_height(world, n, cp) for n in self._cyl_names],
+                                                cp.object_eta_line, cp.object_eta_plane)]
             if self._cyl_names else [],
             A.HELD_GUARD: lambda: self.landing.held_guard(ee, world),
             A.ROBOT_AXIS: lambda: [RobotAxisCylinder(self.robot.base, cp.axis_radius, cp.axis_eta)],
             A.CENTRE_LINE: lambda: [CentreLine(world.object_base(action.object), gain=cp.line_gain, object_name=action.object)],
-            A.APPROACH_CONE: lambda: [ApproachCone(cp.cone_angle, cp.cone_eta, safe=cp.cone_safe)],
+            A.APPROACH_CONE: lambda: [ApproachCone(A.cone_angle(world, action.object, cp), cp.cone_eta, safe=cp.cone_safe)],
             A.REGION: lambda: self._set_region(ee, world),
         }
         for family in spec.constraints:
@@ -249,11 +250,12 @@ class MotionController:
         return region.constraints
 
     def _bases(self, world: WorldState, names=None) -> list[tuple[float, float, float]]:
-        """Base centres of ``names`` (default: the objects with a cylinder): centre minus half a side along
+        """Base centres of ``names`` (default: the objects with a cylinder): centre minus half its height along
         each one's z axis (plain floats: a handful of objects, every step)."""
-        h = world.object_size / 2.0
         out = []
+        height = world.height
         for name in self._cyl_names if names is None else names:
+            h = height(name) / 2.0
             r0, r1, r2, _ = world.objects[name].tolist()
             out.append((r0[3] - r0[2] * h, r1[3] - r1[2] * h, r2[3] - r2[2] * h))
         return out

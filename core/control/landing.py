@@ -34,7 +34,6 @@ from core.scene.packing import (
     RoomGeometry,
     free_spot,
     guard_radius,
-    half_diagonal,
     keeping_slot,
     reaching,
     room,
@@ -62,9 +61,15 @@ class LandingPlanner:
 
     @property
     def guard_separation(self) -> float:
-        """Least distance between a held and a resting object's centres (core.scene.packing.guard_radius)."""
+        """Least distance between a held and a resting default cube's centres (core.scene.packing.guard_radius)."""
         l = self.scene.object_size
         return guard_radius(l, l, self.cp.guard_margin)
+
+    def separations(self, world: WorldState, names) -> np.ndarray:
+        """Least distance between the held object's centre and each resting one's in ``names``:
+        r_held + r_j + margin (footprint circumradii; :func:`core.scene.packing.guard_radius` for cubes)."""
+        r_held, margin = world.radius(world.held), self.cp.guard_margin
+        return np.array([r_held + world.radius(n) + margin for n in names])
 
     # ---- the held object -----------------------------------------------------------------------
     def grasp_offset(self, ee, world: WorldState) -> np.ndarray:
@@ -80,7 +85,7 @@ class LandingPlanner:
             return np.zeros(3)
         offset = ee.position - world.objects[held][:3, 3]
         offset[2] = 0.0
-        return offset if float(np.linalg.norm(offset)) < world.object_size else np.zeros(3)
+        return offset if float(np.linalg.norm(offset)) < world.shape(held).extent else np.zeros(3)
 
     def held_guard(self, ee, world: WorldState) -> list:
         """W(c_j^held): every resting object's cylinder on the held object's centre (none with nothing held)."""
@@ -88,20 +93,22 @@ class LandingPlanner:
         names = world.resting() if held in world.objects else []
         if not names:
             return []
-        cp, l = self.cp, world.object_size
-        guard = HeldObjectGuard(names, np.array([world.object_base(n) for n in names]), self.guard_separation,
-                                l + l / 2.0 + cp.guard_margin, cp.guard_slope, cp.guard_eta, cp.guard_eta,
+        cp, half = self.cp, world.height(held) / 2.0
+        cuts = [world.height(n) + half + cp.guard_margin for n in names]
+        guard = HeldObjectGuard(names, np.array([world.object_base(n) for n in names]), self.separations(world, names),
+                                cuts, cp.guard_slope, cp.guard_eta, cp.guard_eta,
                                 offset=self.held_offset(ee, world))
         guard.fit_start(ee)
         return [guard]
 
     def held_offset(self, ee, world: WorldState) -> tuple[float, float, float]:
         """The held object's centre in the end-effector frame, as measured now (it turns with the hand);
-        the nominal grasp (``grasp_height - l/2`` below the end-effector) when the object is not tracked
-        within one side of that."""
-        l = world.object_size
-        drop = self.scene.robot.grasp_height - l / 2.0  # nominal centre: p - (0, 0, drop)
-        T = world.objects.get(world.held)
+        the nominal grasp (its grasp height less half its height below the end-effector) when the object
+        is not tracked within its largest extent of that."""
+        held = world.held
+        l = world.shape(held).extent
+        drop = world.grasp_height(held, self.scene.robot.grasp_height) - world.height(held) / 2.0  # nominal centre: p - (0, 0, drop)
+        T = world.objects.get(held)
         # plain floats: this runs every step of a held transfer
         if T is None:
             dx, dy, dz = 0.0, 0.0, -drop
@@ -124,19 +131,19 @@ class LandingPlanner:
         names = world.resting()
         scene, cp = self.scene, self.cp
         shape = scene.region_shape
-        size = scene.target_side_of(location) if shape == "square" else scene.target_radius_of(location)
+        size = self.target_size(location, world)
         centre = world.region(location)
         centres = np.array([world.objects[n][:3, 3] for n in names]).reshape(-1, 3)
-        sep = self.guard_separation
+        sep = self.separations(world, names)
         near = reaching(shape, centre, size, centres, sep + cp.landing_radius)
         if not near.any() and scene.capacity_of(location) <= 1:
             return None
         way_in = centre[:2] - np.asarray(world.regions.get("inter", scene.robot.inter), dtype=float)[:2]
-        slot = self.keeping_spot(location, world, centres[near], way_in)
+        slot = self.keeping_spot(location, world, centres[near], way_in, np.array([world.radius(n) for n in names])[near])
         if slot is not None:
             return slot
         for landing in LANDING_FALLBACK * cp.landing_radius:  # a smaller free disk before giving up
-            spot = free_spot(shape, centre, size, centres[near], sep, way_in, float(landing))
+            spot = free_spot(shape, centre, size, centres[near], sep[near], way_in, float(landing))
             if spot is not None:
                 break
         if spot is None:
@@ -145,10 +152,10 @@ class LandingPlanner:
                 f"the free space left in {location} cannot take the {world.held or 'object'}: {location} holds "
                 f"{_names(inside) or 'nothing'} ({len(inside)} of capacity {scene.capacity_of(location)})"
                 + (f" and {_names(beside)} stand{'s' if len(beside) == 1 else ''} beside it" if beside else "")
-                + f"; a centre needs {sep:.3f} m from each and a free disk of at least {LANDING_FALLBACK[-1] * cp.landing_radius:.3f} m inside the target")
+                + f"; a centre needs {float(np.max(sep)):.3f} m from each and a free disk of at least {LANDING_FALLBACK[-1] * cp.landing_radius:.3f} m inside the target")
         return FreeSpot(np.array([spot.center[0], spot.center[1], centre[2]]), spot.radius)
 
-    def keeping_spot(self, location: str, world: WorldState, resting: np.ndarray, way_in) -> FreeSpot | None:
+    def keeping_spot(self, location: str, world: WorldState, resting: np.ndarray, way_in, resting_radii=None) -> FreeSpot | None:
         """In a shared region, the free disk that keeps room for the rest of its capacity (issue 19): the
         slot farthest along the way in whose object leaves as many more slots as the region still
         takes (:func:`core.scene.packing.keeping_slot`, the geometry the planner's room counts with,
@@ -160,11 +167,11 @@ class LandingPlanner:
             return None
         keep = max(scene.capacity_of(location) - len(inside) - 1, 0)
         shape = scene.region_shape
-        size = scene.target_side_of(location) if shape == "square" else scene.target_radius_of(location)
+        size = self.target_size(location, world)  # for the held object's own footprint (issue 20)
         centre = world.region(location)
-        r = half_diagonal(world.object_size)
+        r = world.radius(world.held)  # the cube's half-diagonal l sqrt(2)/2
         geometry = RoomGeometry(r, cp.guard_margin, float(LANDING_FALLBACK[-1] * cp.landing_radius))
-        radii = [r] * len(resting)
+        radii = [r] * len(resting) if resting_radii is None else list(resting_radii)  # each its own footprint
         keep = max(min(keep, room(shape, centre, size, resting, radii, geometry, keep + 1) - 1), 0)
         for k in range(keep, -1, -1):
             for clear, landing in LANDING_CLEAR * cp.landing_radius:
@@ -172,6 +179,12 @@ class LandingPlanner:
                 if slot is not None:
                     return FreeSpot(np.array([slot[0], slot[1], centre[2]]), float(landing))
         return None
+    def target_size(self, location: str, world: WorldState) -> float:
+        """Side L_d = L - 2 r or radius r_d = R - r of ``location``'s relaxed target for the held object (§6.3.1)."""
+        held = world.held if world.held in world.shapes else None
+        if self.scene.region_shape == "square":
+            return self.scene.target_side_of(location, held)
+        return self.scene.target_radius_of(location, held)
 
     def occupants(self, location: str, world: WorldState) -> tuple[list[str], list[str]]:
         """Resting objects whose centre lies in ``location``'s region, and those whose guard reaches into it."""
@@ -183,8 +196,7 @@ class LandingPlanner:
             return [], []
         centres = np.array([world.objects[n][:3, 3] for n in names])
         inside = target_distance(shape, centre, scene.region_size_of(location), centres) <= 0.0
-        size = scene.target_side_of(location) if shape == "square" else scene.target_radius_of(location)
-        near = reaching(shape, centre, size, centres, self.guard_separation)
+        near = reaching(shape, centre, self.target_size(location, world), centres, self.separations(world, names))
         return [n for n, i in zip(names, inside) if i], [n for n, i, r in zip(names, inside, near) if r and not i]
 
     def placing(self, location: str, world: WorldState) -> str:
@@ -215,8 +227,7 @@ class LandingPlanner:
 
     def yaw(self, spot: FreeSpot, ee, world: WorldState) -> float:
         """The yaw to put the held object down with in ``spot`` (:func:`core.control.actions.landing_yaw`)."""
-        return A.landing_yaw(A.ee_yaw(ee.rotation), spot.center, A.neighbour_centres(world, spot.center), world.object_size,
-                             A.fingers(self.scene))
+        return A.landing_yaw(A.ee_yaw(ee.rotation), spot.center, *A.neighbours(world, spot.center), A.fingers(self.scene))
 
     def turn(self, then: ExecutedAction | None, ee, world: WorldState) -> float | None:
         """The yaw the relaxed hold ``then`` lands with when it goes into a region that holds objects (None

@@ -37,6 +37,10 @@ class ConstraintParams:
     # speed, the servoed arm overshot the enforced angle by up to 2.4 mrad (tidy scene, campaigns), and an
     # exact pre-move tilting fast towards it right after a crossing post-place move by 3.0 mrad (2 mrad then)
     cone_safe: float = 0.003
+    # an object that tips more easily than the cube narrows the line-cone while it is handled (ours, issue 20): at most
+    # this fraction of its tip-over angle atan(w/h) (w its least horizontal width, h its height). A pencil of 2 x 2 x 15 cm
+    # let go at the cube's 0.1 rad tilt landed on an edge and fell over; the cube's 45° and a bottle's 18° leave 0.1 rad.
+    cone_tip_fraction: float = 1.0 / 3.0
     # circular target region point-cone W(l_cone^point) (eq. 4.23); r = r_d comes from the scene
     point_cone_eta: float = 50.0
     # every point-cone (regions of interest, free space) is enforced this much (m) inside its trunk (ours, like

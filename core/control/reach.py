@@ -54,8 +54,14 @@ def location_poses(scene: Scene, center: np.ndarray) -> dict[str, np.ndarray]:
     top = scene.table_top
     return {
         "grasp and place": np.array([center[0], center[1], top + r.grasp_height]),
-        "approach": np.array([center[0], center[1], top + scene.object_size + r.approach_height]),
+        # over the tallest object the scene holds (its real shape, issue 20; the default cube's side for none)
+        "approach": np.array([center[0], center[1], top + tallest(scene) + r.approach_height]),
     }
+
+
+def tallest(scene: Scene) -> float:
+    """The height of the scene's tallest object (the default cube's side when it holds none)."""
+    return max((o.height for o in scene.objects), default=scene.object_size)
 
 
 AXIS_CLEARANCE = 0.01

@@ -105,7 +105,7 @@ class RegionsOfInterest:
         # into the whole target (no free disk of a region holding objects: that disk is its own margin)
         inset = cp.landing_inset if self.spec.relaxation.inset and spot is None else 0.0
         if self.scene.region_shape == "square":
-            trunk = PyramidTrunk.around(plane, centre, self.scene.target_side_of(loc) - 2.0 * inset, ee.position,
+            trunk = PyramidTrunk.around(plane, centre, self.landing.target_size(loc, world) - 2.0 * inset, ee.position,
                                         margin=cp.region_margin, anchor=self.params.error_norm)
             # the relaxed gain only on a straight way in: from the far side of the robot axis (after the exact hold to
             # inter) the fast planes pressed the end-effector against W(l_z); Table 6.2's gain 1 slides it round
@@ -113,7 +113,7 @@ class RegionsOfInterest:
             eta = cp.relaxed_region_eta if fast else cp.square_eta
             out = [pyramid_planes(trunk, eta, cp.square_safe)]
         else:
-            trunk = ConeTrunk.around(plane, centre, self.scene.target_radius_of(loc) - inset, ee.position,
+            trunk = ConeTrunk.around(plane, centre, self.landing.target_size(loc, world) - inset, ee.position,
                                      margin=cp.region_margin, anchor=self.params.error_norm)
             out = [PointCone(trunk, cp.point_cone_eta, safe=cp.point_cone_safe)]
         if spot is None:
@@ -142,7 +142,8 @@ class RegionsOfInterest:
             return None
         loc, spot = landing
         if spot is None:  # the target disk, widened by the lean: the relaxed hold then goes down and on together
-            goal, radius = world.region(loc), min(self.scene.target_radius_of(loc), self.scene.target_side_of(loc) / 2.0)
+            held = world.held if world.held in world.shapes else None
+            goal, radius = world.region(loc), min(self.scene.target_radius_of(loc, held), self.scene.target_side_of(loc, held) / 2.0)
             drop = max(A.carry_height(world, self.scene, self.cp) - float(A.target_plane(loc, world, self.scene).offset), 0.0)
             radius += dict(self.cp.ahead_lean)[self.scene.region_shape] * drop
         else:  # half the free disk: the relaxed hold then starts well inside its own cone and goes straight down

@@ -44,6 +44,7 @@ from core.control.controller import (
     StepResult,
 )
 from core.control.geometry import PyramidTrunk
+from core.execution.resting import RESTING_TOLERANCE, UPRIGHT_TOLERANCE, region_of, tilt  # noqa: F401 (re-exported)
 from core.execution.trace import Trace
 from core.robots import DOWN, Arm
 from core.scene import INTER, Scene
@@ -64,12 +65,6 @@ FAILURE_REASONS = {
     "no_plan": "no plan from the observed state",
     "knocked_over": "an object the task needs lies tipped over",
 }
-
-UPRIGHT_TOLERANCE = math.radians(10.0)
-"""A placed cuboid must stand within 10° of upright to count as in a region."""
-RESTING_TOLERANCE = 0.01
-"""A placed cuboid's base must be within 1 cm of the table top to count as in a region."""
-
 
 @dataclass(frozen=True)
 class ExecutionConfig:
@@ -95,6 +90,10 @@ class ExecutionConfig:
     :meth:`Executor._touched_down`)."""
     touchdown_error: float = 0.02
     """...provided the distance-to-plane error is at most this (m)."""
+    touchdown_press: float = 0.005
+    """...or at once when the table has pushed the held object this far (m) up in the hand (ours, issue 20): a
+    tall object hangs lower than its nominal grasp, meets the table well above the plane, and the descent
+    pressed a pencil out of the pads before the object had rested the touchdown time."""
 
 
 @dataclass(frozen=True)
@@ -173,40 +172,6 @@ def cone_angle(rotation: np.ndarray) -> float:
     return math.acos(max(-1.0, min(1.0, c)))
 
 
-def tilt(rotation: np.ndarray) -> float:
-    """Angle (rad) between a cuboid's up axis and the vertical."""
-    return math.acos(max(-1.0, min(1.0, float(rotation[2, 2]))))
-
-
-def region_of(scene: Scene, world: SimWorld, name: str) -> str | None:
-    """The location whose region holds cuboid ``name`` resting upright on the table, or None.
-
-    The whole footprint (the four bottom corners) must lie in the region (the location's own square
-    side L or circle radius R of §6.3.1, around the region's *current* centre), the base within
-    :data:`RESTING_TOLERANCE` of the table top and the cuboid within :data:`UPRIGHT_TOLERANCE` of
-    upright. A region may hold several objects (its capacity is the planner's business).
-    """
-    pos, _ = world.object_pose(name)
-    R = world.object_rotation(name)
-    half = scene.object_size / 2.0
-    if tilt(R) > UPRIGHT_TOLERANCE:
-        return None
-    base = pos - R[:, 2] * half
-    if abs(base[2] - scene.table_top) > RESTING_TOLERANCE:
-        return None
-    corners = np.array([base + R[:, 0] * sx * half + R[:, 1] * sy * half for sx in (-1, 1) for sy in (-1, 1)])
-    for loc, centre in world.region_centers.items():
-        d = corners[:, :2] - centre[:2]
-        inside = (
-            np.all(np.abs(d) <= scene.side_of(loc) / 2.0)
-            if scene.region_shape == "square"
-            else np.all(np.hypot(d[:, 0], d[:, 1]) <= scene.radius_of(loc))
-        )
-        if inside:
-            return loc
-    return None
-
-
 def region_event(roi, time: float, action_index: int) -> dict:
     """A trace event describing the region of interest (§5.4) the controller set up."""
     event = {
@@ -255,6 +220,7 @@ class Executor:
         self.index = 0
         self.held: str | None = None
         self.placement = dict(scene.initial_placement)
+        self._shapes = {o.name: o.geometry for o in scene.objects}
         self.failure: Failure | None = None
         self.records: list[ActionRecord] = []
         self.last: StepResult | None = None
@@ -301,7 +267,8 @@ class Executor:
         """The controller's view of the world now: object poses, held object, region centres."""
         regions = dict(self.world.region_centers)
         regions[INTER] = self.inter
-        return WorldState(self.world.object_transforms(), regions, self.held, self.scene.object_size, dict(self.placement))
+        return WorldState(self.world.object_transforms(), regions, self.held, self.scene.object_size, dict(self.placement),
+                          self._shapes)
 
     # ---- reactivity ------------------------------------------------------------------------------
     def move_object(self, name: str, position) -> None:
@@ -466,6 +433,9 @@ class Executor:
             return self._fail(res.status, res.message)
         self.world.control_step(res.qdot)
         if self.held is not None:
+            if action.kind is ActionKind.RELAXED_HOLD and self._pressed_down():
+                return self._finish(f"{action}: the {self.held} touched down and the table pushes it up in the hand "
+                                    f"(task error {res.task_error:.4f})")
             lost = self._check_grasp()
             if lost:
                 return self._fail("grasp_lost", lost)
@@ -501,6 +471,15 @@ class Executor:
             f = self.failure
             self.trace.events.append({"time": float(f.time), "kind": "failure", "reason": f.reason, "message": f.message,
                                       "action_index": int(f.action_index)})
+
+    def _pressed_down(self) -> bool:
+        """The held object rests on the table and has been pushed up in the hand by ``touchdown_press``
+        or more (along the world's z axis, from where the grasp held it)."""
+        if self._grip_rel is None:
+            return False
+        _, hand_R = self.world.hand_pose()
+        rise = float((hand_R @ (self._relative_pose(self.held) - self._grip_rel))[2])
+        return rise >= self.config.touchdown_press and self.world.on_table(self.held)
 
     def _touched_down(self, task_error: float) -> bool:
         """The held object rests on the table: the relaxed hold has reached its target plane.

@@ -5,11 +5,9 @@ as the robot does)."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from core.execution.executor import region_of
+from core.execution.resting import region_of
 
 __all__ = ["full_at", "standing_at"]
 
@@ -30,16 +28,15 @@ def full_at(scene, world, point: np.ndarray, moved: str) -> str | None:
 
 
 def standing_at(scene, world, held: str | None, point: np.ndarray, moved: str) -> str | None:
-    """The object (not ``moved``; the ``held`` one only while it is lower than two sides over the
-    table) whose footprint a cuboid set down at ``point`` would overlap (centres closer than two
-    half-diagonals, l sqrt 2), or None."""
-    l = scene.object_size
-    reach = l * math.sqrt(2.0)
+    """The object (not ``moved``; the ``held`` one only while it is lower than the two heights over the
+    table) whose footprint an object set down at ``point`` would overlap (centres closer than the sum
+    of their footprint circumradii, l sqrt 2 for two cubes: issue 20), or None."""
     for name in scene.object_names:
         if name == moved:
             continue
+        reach = scene.footprint_radius(moved) + scene.footprint_radius(name)
         centre = world.object_pose(name)[0]
-        if name == held and centre[2] > scene.table_top + 2.0 * l:
+        if name == held and centre[2] > scene.table_top + scene.object_height(name) + scene.object_height(moved):
             continue  # carried high enough to pass over it (lower, it would land on it)
         if float(np.linalg.norm(centre[:2] - point[:2])) < reach:
             return name

@@ -37,16 +37,8 @@ from typing import Sequence
 
 import numpy as np
 
-from core.execution.executor import (
-    UPRIGHT_TOLERANCE,
-    ExecutionConfig,
-    ExecutionResult,
-    Executor,
-    Failure,
-    StepReport,
-    region_of,
-    tilt,
-)
+from core.execution.executor import ExecutionConfig, ExecutionResult, Executor, Failure, StepReport
+from core.execution.resting import UPRIGHT_TOLERANCE, region_of, tilt
 from core.execution.setdown import full_at, standing_at
 from core.planning.abstraction import LOOSE, is_loose_location
 from core.planning.ltl import Automaton
@@ -130,7 +122,7 @@ class Disturbance:
             xy = np.asarray(world.region_centers[self.where][:2], dtype=float)
         else:
             xy = np.asarray(self.where, dtype=float)
-        return np.array([xy[0], xy[1], scene.table_top + scene.object_size / 2.0 + 1e-4])
+        return np.array([xy[0], xy[1], scene.table_top + scene.object(self.object).height / 2.0 + 1e-4])
 
     @classmethod
     def parse(cls, text: str, scene: Scene) -> "Disturbance":
@@ -262,6 +254,7 @@ class TaskLoop(Executor):
         self.outcome: str | None = None  # "done" once the goal is reached
         self._verify_since: float | None = None
         self._recheck: tuple | None = None  # (the failure, when the arm began to hold still)
+        self._retreat: ExecutedAction | None = None  # a relaxed hold whose object was lost low: rise first
         self.messages: list[str] = []
 
     # ---- state -----------------------------------------------------------------------------------
@@ -471,6 +464,9 @@ class TaskLoop(Executor):
         """A grasp failed or was lost (a person took the object, it slipped): open the hand and let
         the observation decide what happens next."""
         obj = self.held or self.actions[self.index].object
+        lost_at = self.actions[self.index]
+        # lost on the way down into a region: the open hand is low beside the object, rise before the next plan
+        self._retreat = lost_at if lost_at.kind is ActionKind.RELAXED_HOLD else None
         was_held = self.failure.reason == "grasp_lost"
         self.failure = None
         rec = self.records[-1] if self.records else None
@@ -492,10 +488,15 @@ class TaskLoop(Executor):
         self._recheck = None  # what the observation shows decides now, whatever the failure held off
         seen = dict(self.observer.stable)
         prefix = []
-        if self.index < len(self.actions) and self._started:
+        if self.index < len(self.actions):
             a = self.actions[self.index]
-            if ON_DEVIATION[a.kind] == "retreat":
+            # a post-place move not yet begun: the hand is still where the place left it, low beside the object
+            # (a tall one reaches above the hand's fingers: the new plan's first pre-move from there knocked it over)
+            if ON_DEVIATION[a.kind] == "retreat" and (self._started or a.kind is ActionKind.POST_PLACE_MOVE):
                 prefix = [ExecutedAction(ActionKind.POST_GRASP_HOLD, a.object, a.location, a.transfer)]
+        retreat, self._retreat = self._retreat, None
+        if not prefix and retreat is not None:
+            prefix = [ExecutedAction(ActionKind.POST_GRASP_HOLD, retreat.object, retreat.location, retreat.transfer)]
         self.splice([])
         # what the person did: the automaton reads the observed letter
         letter = self._letter_of(seen)

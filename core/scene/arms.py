@@ -9,6 +9,8 @@ from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
+from core.scene.shapes import GripperLimits
+
 DESCRIPTIONS = Path(__file__).resolve().parents[1] / "robots" / "descriptions"
 
 
@@ -18,6 +20,9 @@ class ArmData:
     label: str
     dof: int
     stroke: float
+    limits: GripperLimits
+    """What the gripper takes of an object of any shape (issue 20): ``[gripper] opening`` (the open
+    pads' gap; the stroke when absent), ``pad_below``, ``max_mass`` (unchecked when absent)."""
 
 
 def arm_names() -> tuple[str, ...]:
@@ -31,7 +36,14 @@ def arm_data(name: str) -> ArmData | None:
     if not path.is_file():
         return None
     d = tomllib.loads(path.read_text())
-    return ArmData(name, d["label"], len(d["arm_joints"]), float(d["gripper"]["stroke"]))
+    g = d["gripper"]
+    stroke = float(g["stroke"])
+    limits = GripperLimits(float(g.get("opening", stroke)), pad_below=_maybe(g.get("pad_below")), max_mass=_maybe(g.get("max_mass")))
+    return ArmData(name, d["label"], len(d["arm_joints"]), stroke, limits)
+
+
+def _maybe(x) -> float | None:
+    return None if x is None else float(x)
 
 
 def stroke_refusal(arm: ArmData, widths: dict[str, float]) -> str | None:
@@ -41,3 +53,8 @@ def stroke_refusal(arm: ArmData, widths: dict[str, float]) -> str | None:
         return None
     return (f"the {arm.label} gripper's stroke is {arm.stroke * 1000:.0f} mm: it cannot take object"
             f"{'s' if len(wide) > 1 else ''} {', '.join(wide)}; make object_size smaller than the stroke or choose another robot")
+
+
+JACO_GRIPPER = arm_data("kinova").limits
+"""The Kinova Jaco 2's two fingers (``j2s6s200``): pads 0.114 m apart open in the MuJoCo model, reaching
+9.8 mm below the end-effector (``core/robots/descriptions/kinova.toml``)."""

@@ -42,6 +42,7 @@ from core.scene.packing import (
     target_distance,
 )
 from core.scene.packing import room as packing_room
+from core.scene.shapes import SHAPES, ObjectShape, default_density
 
 TaskCheck = Callable[[str, Scene], "str | None"]
 """What is wrong with a preset's formula on a scene (a sentence), or None when it is a valid task."""
@@ -243,7 +244,7 @@ def scene_from_dict(data: dict, source: str = "<scene>", allow_empty: bool = Fal
             r.fail(key, f"bad object name {oname!r}: use letters, digits and _")
         if not isinstance(od, dict):
             r.fail(key, "must be a table with at least `at`")
-        r.unknown(od, key, {"at", "colour", "position"})
+        r.unknown(od, key, set(OBJECT_KEYS))
         at = r.string(od, f"{key}.at")
         position = tuple(float(v) for v in r.vector(od, f"{key}.position", 2)) if "position" in od else None
         if at not in loc_names:
@@ -253,7 +254,10 @@ def scene_from_dict(data: dict, source: str = "<scene>", allow_empty: bool = Fal
             held = ", ".join(repr(o) for o in taken[at])
             r.fail(f"{key}.at", f"location {at!r} already holds {held} (its capacity is {cap})")
         taken.setdefault(at, []).append(oname)
-        objects.append(ObjectSpec(oname, at, r.colour(od, f"{key}.colour"), size, position))
+        geometry = _object_shape(od, key, r, source)
+        density = r.number(od, f"{key}.density", positive=True) if "density" in od else None
+        objects.append(ObjectSpec(oname, at, r.colour(od, f"{key}.colour"), size, position, geometry, density))
+    _check_fit(objects, locations, side, radius, r)
 
     scene = Scene(
         name=name,
@@ -306,6 +310,81 @@ def _check_start(scene: Scene, r: _Reader) -> None:
                            f"(centres closer than l*sqrt(2) = {l * math.sqrt(2):.3f} m)")
 
 
+OBJECT_KEYS = ("at", "colour", "position", "shape", "size", "radius", "height", "mesh", "scale", "density")
+
+
+def _object_shape(od: dict, key: str, r: _Reader, source: str) -> ObjectShape | None:
+    """The object's ``shape`` (box: ``size = [x, y, z]``; cylinder: ``radius``, ``height``; mesh:
+    ``mesh = "PATH"``, ``scale``), or None for the scene's default cube."""
+    kind = r.string(od, f"{key}.shape", default="mesh" if "mesh" in od else "")
+    if not kind:
+        extra = sorted(k for k in ("size", "radius", "height", "scale") if k in od)
+        if extra:
+            r.fail(f"{key}.shape", f"is missing: {', '.join(extra)} need a shape ({', '.join(SHAPES)})")
+        return None
+    if kind not in SHAPES:
+        r.fail(f"{key}.shape", f"must be one of {', '.join(SHAPES)}, got {kind!r}")
+    allowed = {"box": {"size"}, "cylinder": {"radius", "height"}, "mesh": {"mesh", "scale"}}[kind]
+    wrong = sorted(k for k in ("size", "radius", "height", "mesh", "scale") if k in od and k not in allowed)
+    if wrong:
+        r.fail(key, f"a {kind} takes {', '.join(sorted(allowed))}, not {', '.join(wrong)}")
+    if kind == "box":
+        size = r.vector(od, f"{key}.size", 3)
+        if np.any(size <= 0):
+            r.fail(f"{key}.size", f"must be three positive extents [x, y, z] (m), got {size.tolist()}")
+        return ObjectShape.box(*size)
+    if kind == "cylinder":
+        return ObjectShape.cylinder(r.number(od, f"{key}.radius", positive=True), r.number(od, f"{key}.height", positive=True))
+    name = r.string(od, f"{key}.mesh", what="a mesh file path")
+    path = mesh_path(name, source)
+    if path is None:
+        r.fail(f"{key}.mesh", f"no mesh file {name!r} beside the scene or in {SCENES_DIR / 'meshes'}")
+    scale = r.number(od, f"{key}.scale", default=1.0, positive=True)
+    try:
+        return ObjectShape.from_mesh(path, scale, name=name)
+    except Exception as e:  # trimesh raises many kinds on a bad file
+        r.fail(f"{key}.mesh", f"cannot read {name!r} as a mesh (STL, OBJ, PLY): {e}")
+
+
+def mesh_path(name: str, source: str = "") -> Path | None:
+    """The file a scene's ``mesh = "name"`` means: beside the scene file, else in ``scenes/`` (for
+    example ``meshes/mug.stl``); None when there is none. Only files under those folders count."""
+    p = Path(name)
+    bases = [Path(source).resolve().parent] if source and Path(source).is_file() else []  # a file's folder, not the cwd
+    bases.append(SCENES_DIR.resolve())
+    for base in bases:
+        c = (base / p).resolve()
+        if c.is_file() and (c.is_relative_to(base) or c.is_relative_to(SCENES_DIR.resolve())):
+            return c
+    return None
+
+
+def _check_fit(objects: list[ObjectSpec], locations: list[Location], side: float, radius: float, r: _Reader) -> None:
+    """Every object's footprint fits in every region (L > 2 r, R > r: the relaxed target keeps room)."""
+    for obj in objects:
+        rho = obj.footprint_radius
+        for loc in locations:
+            L, R = loc.square_side or side, loc.circle_radius or radius
+            if L - 2.0 * rho <= 0 or R - rho <= 0:
+                r.fail(f"objects.{obj.name}", f"its footprint (circumradius {rho:.3f} m) leaves no room in the region of "
+                       f"{loc.name} (square side {L:g}, radius {R:g}): need L > 2 r and R > r; make the object smaller")
+
+
+def _check_gripper(scene: Scene, r: _Reader) -> None:
+    """Refuse an object of its own shape the arm's gripper cannot take (too wide, too flat, too heavy:
+    :attr:`core.scene.arms.ArmData.limits`), naming the limit. The default cube keeps the stroke check
+    of :func:`core.scene.arms.stroke_refusal` alone (the thesis's scenes as they were)."""
+    g = scene.robot.grasp_height
+    dflt = default_density(scene.object_size)
+    limits = arm_data(scene.robot.model).limits
+    for obj in scene.objects:
+        if obj.shape is None:
+            continue
+        why = obj.geometry.refusal(limits, g, obj.geometry.volume * (obj.density or dflt))
+        if why:
+            r.fail(f"objects.{obj.name}", f"the {obj.geometry.describe()} {why}")
+
+
 def _tasks(scene: Scene, data: dict, r: _Reader, check_task: TaskCheck | None) -> tuple[TaskPreset, ...]:
     """The ``[[tasks]]`` presets; with ``check_task`` each formula is checked like a typed one
     (syntax, co-safety, the scene's propositions) and a bad one is refused naming the preset."""
@@ -341,7 +420,7 @@ def _with_geometry(scene: Scene, data: dict, r: _Reader) -> Scene:
     arm = arm_data(model)
     if arm is None:
         r.fail("robot.model", f"unknown robot {model!r}; valid: {', '.join(arm_names())}")
-    refusal = stroke_refusal(arm, {o.name: o.size for o in scene.objects})
+    refusal = stroke_refusal(arm, {o.name: o.geometry.grasp_width for o in scene.objects})  # a cube's: its side
     if refusal:
         r.fail("robot.model", refusal)
     robot = RobotSpec(
@@ -405,7 +484,7 @@ def _with_geometry(scene: Scene, data: dict, r: _Reader) -> Scene:
         r.unknown(sd, key, {"center", "size", "colour"})
         seat.append(Box(f"seat{i}", r.vector(sd, f"{key}.center", 3), r.vector(sd, f"{key}.size", 3), r.colour(sd, f"{key}.colour")))
 
-    return dataclasses.replace(
+    scene = dataclasses.replace(
         scene,
         robot=robot,
         table_top=top,
@@ -415,3 +494,5 @@ def _with_geometry(scene: Scene, data: dict, r: _Reader) -> Scene:
         wall_planes=tuple(planes),
         seat=tuple(seat),
     )
+    _check_gripper(scene, r)
+    return scene

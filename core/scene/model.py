@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from core.scene.shapes import ObjectShape, grasp_depth_height
+
 SCENES_DIR = Path(__file__).resolve().parents[2] / "scenes"
 INTER = "inter"
 """Name of the intermediate location loc_inter (§3.3.2); no scene location may use it."""
@@ -33,14 +35,33 @@ class SceneError(ValueError):
 
 @dataclass(frozen=True)
 class ObjectSpec:
-    """A manipulable cuboid (side ``size``) and the location it starts at; ``position`` (x, y) where
-    its centre starts on the table (None: laid out by :func:`core.scene.packing.initial_layout`)."""
+    """A manipulable object and the location it starts at: ``shape`` its geometry (None: the
+    scene's default cube of side ``size``, the thesis's cuboid); ``density`` in kg/m^3 (None: the
+    simulation's cuboid mass for the default cube, that mass over the cube's volume otherwise);
+    ``position`` (x, y) where its centre starts on the table (None: laid out by
+    :func:`core.scene.packing.initial_layout`)."""
 
     name: str
     initial: str
     colour: str = "#888888"
     size: float = 0.08
     position: tuple[float, float] | None = None
+    shape: ObjectShape | None = None
+    density: float | None = None
+
+    @property
+    def geometry(self) -> ObjectShape:
+        """The object's shape (:class:`core.scene.shapes.ObjectShape`), the default cube included."""
+        return self.shape if self.shape is not None else ObjectShape.cube(self.size)
+
+    @property
+    def height(self) -> float:
+        return self.size if self.shape is None else self.shape.height
+
+    @property
+    def footprint_radius(self) -> float:
+        """Circumradius r of the footprint (``l sqrt(2)/2`` for the cube): the keep-out radius (§6.3.1)."""
+        return self.size * math.sqrt(2.0) / 2.0 if self.shape is None else self.shape.radius
 
 
 @dataclass(frozen=True)
@@ -175,6 +196,22 @@ class Scene:
         return {o.name: o.initial for o in self.objects}
 
     # ---- derived sizes (§6.3.1) ----------------------------------------------------------------
+    def footprint_radius(self, obj: str | None = None) -> float:
+        """Circumradius r of ``obj``'s footprint; the default cube's ``l sqrt(2)/2`` for None."""
+        if obj is None:
+            return self.object_size * math.sqrt(2.0) / 2.0
+        return self.object(obj).footprint_radius
+
+    def object_height(self, obj: str | None = None) -> float:
+        """Height of ``obj`` (the default cube's side for None)."""
+        return self.object_size if obj is None else self.object(obj).height
+
+    def grasp_height_of(self, obj: str | None = None) -> float:
+        """End-effector height over ``obj``'s base when it grasps it: as deep under its top as the
+        scene's ``grasp_height`` is under the default cube's, never below ``grasp_height`` (the table
+        plane of Table 6.2 keeps the end-effector up). The cube's is ``grasp_height``."""
+        return grasp_depth_height(self.object_height(obj), self.object_size, self.robot.grasp_height)
+
     @property
     def target_side(self) -> float:
         """Relaxed target square side L_d = L - l*sqrt(2) (§6.3.1)."""
@@ -205,13 +242,16 @@ class Scene:
         """Side (square) or radius (circle) of ``location``'s region in the shape in force."""
         return self.side_of(location) if self.region_shape == "square" else self.radius_of(location)
 
-    def target_side_of(self, location: str) -> float:
-        """Relaxed target square side L_d = L - l*sqrt(2) of ``location`` (§6.3.1)."""
-        return self.side_of(location) - self.object_size * math.sqrt(2.0)
+    def target_side_of(self, location: str, obj: str | None = None) -> float:
+        """Relaxed target square side L_d = L - 2 r of ``location`` for ``obj`` (§6.3.1; r = l*sqrt(2)/2
+        of the default cube for None)."""
+        if obj is None:
+            return self.side_of(location) - self.object_size * math.sqrt(2.0)
+        return self.side_of(location) - 2.0 * self.footprint_radius(obj)
 
-    def target_radius_of(self, location: str) -> float:
-        """Relaxed target disk radius r_d = R - l*sqrt(2)/2 of ``location`` (§6.3.1)."""
-        return self.radius_of(location) - self.object_size * math.sqrt(2.0) / 2.0
+    def target_radius_of(self, location: str, obj: str | None = None) -> float:
+        """Relaxed target disk radius r_d = R - r of ``location`` for ``obj`` (§6.3.1)."""
+        return self.radius_of(location) - self.footprint_radius(obj)
 
     def capacity_of(self, location: str) -> int:
         """How many objects ``location``'s region holds at once."""

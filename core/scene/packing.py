@@ -244,10 +244,14 @@ def initial_layout(scene, shape: str | None = None, geometry: RoomGeometry | Non
     """Starting centres (x, y) of every object: its scene ``position`` if the file gives one; alone in
     a location of capacity 1 at its centre; in a shared region (capacity > 1) at slots that keep the
     room for the whole capacity (:func:`keeping_slots`), each the one farthest towards the region's
-    (+x, +y) corner, in scene order. Raises ValueError naming the location when they do not fit."""
+    (+x, +y) corner, in scene order. Raises ValueError naming the location when they do not fit.
+
+    Every object keeps its own footprint (issue 20): ``geometry``'s radius is the circumradius of
+    the object being placed (``scene.footprint_radius``, ``l sqrt(2)/2`` for the cube), the placed
+    ones keep theirs, and its centre stays in its own relaxed target (``L - 2 r``, ``R - r``)."""
     shape = shape or scene.region_shape
     l = scene.object_size
-    geometry = geometry or RoomGeometry(half_diagonal(l))
+    base = geometry or RoomGeometry(half_diagonal(l))
     out: dict[str, np.ndarray] = {o.name: np.array(o.position[:2], dtype=float)
                                   for o in scene.objects if getattr(o, "position", None) is not None}
     for loc in scene.locations:
@@ -258,18 +262,23 @@ def initial_layout(scene, shape: str | None = None, geometry: RoomGeometry | Non
         if loc.capacity <= 1 and len(names) == 1 and not any(o.initial == loc.name for o in scene.objects if o.name in out):
             out[names[0]] = c[:2].copy()
             continue
-        size = scene.target_side_of(loc.name) if shape == "square" else scene.target_radius_of(loc.name)
         placed = [out[o.name] for o in scene.objects if o.initial == loc.name and o.name in out]
+        radii = [scene.footprint_radius(o.name) for o in scene.objects if o.initial == loc.name and o.name in out]
         keep_total = max(loc.capacity, len(names) + len(placed))
         for name in names:
+            r = scene.footprint_radius(name)
+            size = scene.target_side_of(loc.name, name) if shape == "square" else scene.target_radius_of(loc.name, name)
+            geometry = dataclasses.replace(base, radius=r)
             keep, best = keep_total - len(placed) - 1, None
             while keep >= 0 and best is None:  # a tighter start (less room kept) before giving up
-                best = keeping_slot(shape, c, size, placed, [half_diagonal(l)] * len(placed), geometry, keep, (1.0, 1.0))
+                best = keeping_slot(shape, c, size, placed, radii, geometry, keep, (1.0, 1.0))
                 keep -= 1
             if best is None:
-                raise ValueError(f"location {loc.name!r}: {len(names) + len(placed)} objects of side {l} do not fit in its region")
+                raise ValueError(f"location {loc.name!r}: {len(names) + len(placed)} objects "
+                                 f"({', '.join(names)}) do not fit in its region")
             out[name] = best
             placed.append(best)
+            radii.append(r)
     return out
 
 

@@ -115,7 +115,8 @@ def meaning(scene: Scene) -> dict:
     return {
         "name": scene.name,
         "description": scene.description,
-        "objects": [(o.name, o.initial, o.colour.lower(), num(o.size), num(o.position)) for o in scene.objects],
+        "objects": [(o.name, o.initial, o.colour.lower(), num(o.size), num(o.position), o.geometry.kind, num(o.geometry.size),
+                     o.geometry.mesh, num(o.density)) for o in scene.objects],
         "locations": [(loc.name, loc.label, num(loc.center), loc.colour.lower(), loc.capacity, num(loc.square_side),
                        num(loc.circle_radius)) for loc in scene.locations],
         "regions": (scene.region_shape, num(scene.square_side), num(scene.circle_radius)),

@@ -24,6 +24,8 @@ from core.robots.jaco import JACO
 from core.scene import Scene
 from core.scene.packing import initial_layout
 from core.sim.collision import ARM, COLLIDES, FINGER, OBJECT, STATIC  # noqa: F401 (ARM, FINGER: re-exported)
+from core.sim.objects import add_objects, lowest_point, object_geom_name
+from core.sim.objects import rgba as _rgba
 from core.sim.robot import EE_SITE, edit_robot, pad_geoms_of, robot_spec
 
 _COLLIDES = COLLIDES
@@ -83,8 +85,6 @@ class SimConfig:
         return dataclasses.replace(self, **{k: v for k, v in own.items() if getattr(self, k) is None})
 
 
-def _rgba(colour: str, alpha: float = 1.0) -> list[float]:
-    return [int(colour[i : i + 2], 16) / 255.0 for i in (1, 3, 5)] + [alpha]
 
 
 def build_spec(scene: Scene, config: SimConfig = SimConfig()) -> mujoco.MjSpec:
@@ -108,7 +108,7 @@ def build_spec(scene: Scene, config: SimConfig = SimConfig()) -> mujoco.MjSpec:
 
     edit_robot(spec, description, scene.robot.base, scene.robot.yaw, config)
     _add_environment(spec, scene, config)
-    _add_objects(spec, scene, config)
+    add_objects(spec, scene, config, _COLLIDES["object"])
     _add_regions(spec, scene)
     return spec
 
@@ -131,20 +131,6 @@ def _add_environment(spec: mujoco.MjSpec, scene: Scene, config: SimConfig) -> No
         _static_box(spec, wall.name, wall.center, wall.size, wall.colour, True, config)
     for part in scene.seat:
         _static_box(spec, part.name, part.center, part.size, part.colour, False, config)
-
-
-def _add_objects(spec: mujoco.MjSpec, scene: Scene, config: SimConfig) -> None:
-    half = scene.object_size / 2
-    layout = initial_layout(scene)
-    for obj in scene.objects:
-        c = layout[obj.name]
-        body = spec.worldbody.add_body(name=obj.name, pos=[c[0], c[1], scene.table_top + half])
-        body.add_freejoint(name=f"{obj.name}_free")
-        g = body.add_geom(
-            name=f"{obj.name}_box", type=mujoco.mjtGeom.mjGEOM_BOX, size=[half] * 3, rgba=_rgba(obj.colour),
-            mass=config.object_mass, friction=config.object_friction, condim=4, solref=config.contact_solref,
-        )
-        g.contype, g.conaffinity = _COLLIDES["object"]
 
 
 def _add_regions(spec: mujoco.MjSpec, scene: Scene) -> None:
@@ -231,7 +217,7 @@ class SimWorld:
             object_qpos={o: m.jnt_qposadr[jid(f"{o}_free")] for o in scene.object_names},
             object_dof={o: m.jnt_dofadr[jid(f"{o}_free")] for o in scene.object_names},
             object_body={o: m.body(o).id for o in scene.object_names},
-            object_geom={o: m.geom(f"{o}_box").id for o in scene.object_names},
+            object_geom={o: m.geom(object_geom_name(o)).id for o in scene.object_names},
             region_mocap={loc.name: m.body_mocapid[m.body(f"region_{loc.name}").id] for loc in scene.locations},
             finger_geoms=pad_geoms_of(m, d),
             ee_site=m.site(EE_SITE).id,
@@ -254,7 +240,7 @@ class SimWorld:
         layout = initial_layout(self.scene)  # several objects in one location stand apart (core.scene.packing)
         for name in self.scene.object_names:
             c = layout[name]
-            self.move_object(name, [c[0], c[1], self.scene.table_top + self.scene.object_size / 2])
+            self.move_object(name, [c[0], c[1], self.scene.table_top + self.scene.object(name).height / 2])
         self.region_centers = {loc.name: np.array(loc.center, dtype=float) for loc in self.scene.locations}
         for name, c in self.region_centers.items():
             self._place_region(name, c)
@@ -418,10 +404,14 @@ class SimWorld:
         when its lowest corner is within ``SLEEP_CONTACT`` of the table top."""
         geom = self._ids.object_geom[self._check_object(name)]
         if not self.data.body_awake[self._ids.object_body[name]]:
-            half = self.model.geom_size[geom]
-            lowest = self.data.geom_xpos[geom][2] - float(np.abs(self.data.geom_xmat[geom].reshape(3, 3)[2]) @ half)
-            return bool(abs(lowest - self.scene.table_top) <= SLEEP_CONTACT)
+            return bool(abs(self.lowest_point(name) - self.scene.table_top) <= SLEEP_CONTACT)
         return bool(np.any(self._partners(geom) == self._ids.table_geom))
+
+    def lowest_point(self, name: str) -> float:
+        """Height of the lowest point of object ``name`` now (a box's lowest corner, a cylinder's rim,
+        a mesh's lowest vertex: :func:`core.sim.objects.lowest_point`)."""
+        geom = self._ids.object_geom[self._check_object(name)]
+        return lowest_point(self.model, self.data, geom, self._ids.object_body[name], self.scene.object(name).geometry)
 
     def is_grasped(self, name: str) -> bool:
         """Both fingers touch cuboid ``name`` (a two-finger grasp)."""

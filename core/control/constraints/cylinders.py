@@ -25,7 +25,8 @@ class ObjectCylinders(TwistRows):
     eta_pi (p_z - z_cut,j). This never emits eq. 4.10's zero Jacobian with the negative bound
     eta_l (D - R^2) that a literal reading gives above the object.
 
-    ``radius`` may be one value or one per object. ``slope`` s > 0 (ours, used by
+    ``radius`` and ``cut_height`` may be one value or one per object (an object's footprint
+    circumradius, and a cut as far above a tall object's top as above the cube's: issue 20). ``slope`` s > 0 (ours, used by
     :class:`HeldObjectGuard`) replaces the flat cut by a conical roof, z_cut,j + s (R - d_{p,l_j})
     over the cylinder: the top term becomes p_z - z_cut,j + s (d_{p,l_j} - R), with gradient
     (s r/d, 1), so a point coming straight down onto the zone slides off it outward instead of
@@ -39,7 +40,7 @@ class ObjectCylinders(TwistRows):
         self.labels = tuple(f"cylinder:{n}" for n in names)
         self.n_rows = len(self.objects)
         self.radii = np.broadcast_to(np.asarray(radius, dtype=float), (self.n_rows,)).copy()
-        self.cut_heights = np.full(self.n_rows, float(cut_height))
+        self.cut_heights = np.broadcast_to(np.asarray(cut_height, dtype=float), (self.n_rows,)).copy()
         self.slope = float(slope)
         self.eta_line = float(eta_line)
         self.eta_plane = float(eta_plane)
