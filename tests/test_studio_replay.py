@@ -223,9 +223,13 @@ def test_the_live_run_can_be_scrubbed_while_paused_and_not_while_moving(studio):
     wait_for(lambda: studio.machine.phase is Phase.PAUSED, timeout=60, what="the pause", studio=studio)
     studio.replay_tab.open_current()
     r = studio.replay_tab.replay
-    assert r is not None and r.live and r.timeline.duration > 0.5
+    assert r is not None and r.live
     trace = studio.live.runner.trace
     times = trace.arrays["time"]
+    # the replay holds every sample the live run recorded, up to the pause or the end (simulated time)
+    assert len(r.timeline.times) == len(times) >= 3
+    assert r.timeline.start == times[0] and r.timeline.end == times[-1]
+    assert times[-1] - times[0] > 0.5  # simulated time recorded before the pause (a state, not a wall clock)
     i = len(times) // 3
     t = (times[i] + times[i + 1]) / 2  # between two samples: the one shown is sample i
     studio.replay_tab.ui.slider.value = t
@@ -243,9 +247,13 @@ def test_the_live_run_can_be_scrubbed_once_it_has_ended(studio):
     wait_for(lambda: studio.machine.phase in (Phase.SUCCEEDED, Phase.FAILED), timeout=120, what="the run to end", studio=studio)
     studio.commands["scrub"]()
     r = studio.replay_tab.replay
-    assert r is not None and r.live and r.timeline.duration > 1.0
+    assert r is not None and r.live
     trace = studio.live.runner.trace
     times = trace.arrays["time"]
+    # the replay holds every sample the live run recorded, up to the pause or the end (simulated time)
+    assert len(r.timeline.times) == len(times) >= 3
+    assert r.timeline.start == times[0] and r.timeline.end == times[-1]
+    assert times[-1] - times[0] > 1.0  # the run went on for a simulated second (a state, not a wall clock)
     i = len(times) // 2
     t = (times[i] + times[i + 1]) / 2  # between two samples: the one shown is sample i
     studio.replay_tab.ui.slider.value = t
